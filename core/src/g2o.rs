@@ -1,0 +1,1 @@
+//! Streaming g2o reader and writer (in progress).

@@ -1,0 +1,18 @@
+//! SE-Sync for onboard computers: certifiably correct pose-graph optimization, `no_std`, no allocator.
+//!
+//! The pipeline, in module order: [`graph`] (measurements, read by [`g2o`]) -> [`workspace`] / `plan`
+//! (all memory sized up front) -> `matrices` (the data matrices of Section 4.1) -> [`sparse`]
+//! (preallocated sparse Cholesky) -> `stiefel` (the manifold of Section 5.1) -> `trust_region` ->
+//! `staircase` -> `certificate` -> `rounding` -> `translations`.
+#![no_std]
+#![forbid(unsafe_code)]
+
+pub mod error;
+pub mod g2o;
+pub mod graph;
+pub mod sparse;
+pub mod workspace;
+
+pub use error::{Buffer, GraphError, ParseError, ParseErrorKind, Weight};
+pub use graph::{Edge, Graph, GraphStorage, Pose};
+pub use workspace::{Arena, Req};

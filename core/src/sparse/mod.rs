@@ -1,0 +1,1 @@
+//! Preallocated sparse Cholesky (in progress).
