@@ -7,10 +7,20 @@
 #![no_std]
 #![forbid(unsafe_code)]
 
+pub mod certificate;
+pub mod chordal;
+pub mod dense;
 pub mod error;
 pub mod g2o;
 pub mod graph;
+pub mod matrices;
+pub mod plan;
+pub mod rounding;
+pub mod solver;
 pub mod sparse;
+pub mod staircase;
+pub mod stiefel;
+pub mod trust_region;
 pub mod workspace;
 
 pub use error::{Buffer, GraphError, ParseError, ParseErrorKind, Weight};

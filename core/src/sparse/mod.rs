@@ -1,1 +1,88 @@
-//! Preallocated sparse Cholesky (in progress).
+//! Preallocated sparse LDL^T (CSparse / QDLDL style): every routine takes its memory from an
+//! [`crate::Arena`] sized by a `*_req` function, and never panics on numeric input.
+//!
+//! Pipeline: [`csc`] (borrowed CSC, pattern validation) -> [`amd`] (fill-reducing order) ->
+//! [`etree`] (elimination tree, column counts) -> [`symbolic`] (permuted pattern, L's columns) ->
+//! [`numeric`] (up-looking LDL^T) -> [`solve`] (multi-RHS triangular solves, row-major).
+
+pub mod amd;
+pub mod csc;
+pub mod etree;
+pub mod numeric;
+pub mod solve;
+pub mod symbolic;
+
+pub use csc::{CscMut, CscRef};
+pub use numeric::NumericCholesky;
+pub use solve::{permute_rows, solve_req, unpermute_rows};
+pub use symbolic::{Ordering, SymbolicCholesky};
+
+use crate::error::Buffer;
+use crate::workspace::OutOfMemory;
+
+/// Marks "no node" in u32 index arrays (tree roots, empty lists).
+pub const NONE: u32 = u32::MAX;
+
+/// Largest supported dimension: node ids and list markers must fit in a u32 with room to spare.
+pub const MAX_DIM: usize = (u32::MAX / 2 - 2) as usize;
+
+/// What went wrong in a sparse routine; `NotPositiveDefinite` is information, the rest are misuse.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum SparseError {
+    /// The arena ran out of one of its buffers.
+    OutOfMemory {
+        /// F64 or Index.
+        buffer: Buffer,
+        /// Elements asked for.
+        requested: usize,
+        /// Elements that were free.
+        available: usize,
+    },
+    /// The matrix is not square.
+    NotSquare { nrows: usize, ncols: usize },
+    /// Dimension or entry count too large for 32-bit indices.
+    TooLarge { n: usize, nnz: usize },
+    /// `col_ptr` does not have `ncols + 1` entries.
+    ColPtrLength { expected: usize, found: usize },
+    /// `col_ptr[0] != 0`, or `col_ptr[ncols]` differs from the length of `row_idx`.
+    ColPtrEnds,
+    /// `col_ptr` decreases at this column.
+    ColPtrDecreasing { col: usize },
+    /// A row index at or past `nrows`.
+    RowOutOfRange { col: usize, row: usize },
+    /// An entry below the diagonal in an upper-triangle matrix.
+    BelowDiagonal { col: usize, row: usize },
+    /// Rows not strictly increasing within a column (unsorted or duplicate).
+    UnsortedRows { col: usize, row: usize },
+    /// `values` length differs from the pattern's entry count.
+    ValuesLength { expected: usize, found: usize },
+    /// A permutation of the wrong length, with an out-of-range or repeated entry.
+    InvalidPermutation { index: usize },
+    /// A vector or buffer of the wrong length.
+    DimensionMismatch { expected: usize, found: usize },
+    /// The numeric factor was built for a different symbolic analysis.
+    SymbolicMismatch,
+    /// A solve was asked of a factor whose last factorization failed or never ran.
+    NotFactored,
+    /// Pivot D_k <= 0 or non-finite; `column` is the original (unpermuted) index.
+    NotPositiveDefinite { column: usize },
+    /// An internal invariant failed (a bug, reported instead of panicking).
+    Internal,
+}
+
+impl From<OutOfMemory> for SparseError {
+    fn from(e: OutOfMemory) -> Self {
+        SparseError::OutOfMemory {
+            buffer: e.buffer,
+            requested: e.requested,
+            available: e.available,
+        }
+    }
+}
+
+impl core::fmt::Display for SparseError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        core::fmt::Debug::fmt(self, f)
+    }
+}

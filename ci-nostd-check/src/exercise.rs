@@ -1,0 +1,159 @@
+//! Calls into `sesync-core` shared by the two check programs: `ci-nostd-check` (x86_64 Linux) includes
+//! this file as a module, and `ci-cortex-m` includes it with `#[path = ...]`. Only `core` is used, all
+//! memory is on the stack, and inputs go through `black_box` so the calls are not folded away.
+//!
+//! Extend it as the core grows (g2o reader, sparse Cholesky, ...): add a step, check its result, and
+//! give its failure its own `Failure` value.
+
+use core::hint::black_box;
+
+use sesync_core::graph::{connected_components, id_table_len, Edge, GraphStorage, Pose};
+use sesync_core::workspace::{Arena, Req};
+
+/// Vertex capacity of the test graph.
+const N: usize = 8;
+/// Edge capacity of the test graph.
+const M: usize = 8;
+
+/// What the exercise measured.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Report {
+    /// Poses in the finished graph.
+    pub n: usize,
+    /// Edges in the finished graph.
+    pub m: usize,
+    /// Connected components.
+    pub components: usize,
+    /// Arena high-water mark (f64 elements, index elements).
+    pub high_water: (usize, usize),
+}
+
+/// The step that gave an unexpected result.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Failure {
+    /// `GraphStorage::new` refused the buffers.
+    Storage,
+    /// `push_edge` refused a valid edge.
+    PushEdge,
+    /// `push_edge` accepted an invalid edge.
+    BadEdgeAccepted,
+    /// `finish` failed.
+    Finish,
+    /// Wrong n, m, ids order or component labels.
+    Graph,
+    /// `connected_components` failed.
+    Components,
+    /// The arena handed out wrong memory or failed.
+    Arena,
+}
+
+impl Failure {
+    /// Process exit code for this failure (0 is success, 101 is a panic).
+    pub fn code(self) -> i32 {
+        10 + self as i32
+    }
+}
+
+/// A planar quarter turn, column-major 2x2 in the first four entries.
+const QUARTER_TURN: [f64; 9] = [0.0, 1.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+
+/// Build a small 2D graph (a square loop plus a separate edge), find its components, use an arena.
+pub fn run() -> Result<Report, Failure> {
+    let mut edges = [Edge {
+        i: 0,
+        j: 0,
+        r: [0.0; 9],
+        t: [0.0; 3],
+        kappa: 0.0,
+        tau: 0.0,
+    }; M];
+    let mut ids = [0u64; N];
+    let mut poses = [None::<Pose>; N];
+    let mut table = [0u32; id_table_len(N)];
+    let mut storage = GraphStorage::new(&mut edges, &mut ids, &mut poses, &mut table)
+        .map_err(|_| Failure::Storage)?;
+
+    // A square 10 -> 20 -> 30 -> 40 -> 10 (quarter turns, unit steps) and a separate edge 7 -> 5,
+    // pushed out of id order so `finish` has to renumber.
+    let loop_ids: [u64; 5] = black_box([10, 20, 30, 40, 10]);
+    for w in loop_ids.windows(2) {
+        storage
+            .push_edge(
+                2,
+                w[0],
+                w[1],
+                black_box(QUARTER_TURN),
+                [1.0, 0.0, 0.0],
+                10.0,
+                100.0,
+            )
+            .map_err(|_| Failure::PushEdge)?;
+    }
+    storage
+        .push_edge(
+            2,
+            black_box(7),
+            black_box(5),
+            Pose::identity(2).r,
+            [0.5, 0.0, 0.0],
+            1.0,
+            1.0,
+        )
+        .map_err(|_| Failure::PushEdge)?;
+    // A non-positive kappa must be a typed error, not a panic.
+    if storage
+        .push_edge(2, 1, 2, Pose::identity(2).r, [0.0; 3], black_box(-1.0), 1.0)
+        .is_ok()
+    {
+        return Err(Failure::BadEdgeAccepted);
+    }
+    storage
+        .set_pose(2, 5, Pose::identity(2))
+        .map_err(|_| Failure::PushEdge)?;
+
+    let graph = storage.finish().map_err(|_| Failure::Finish)?;
+    let (n, m) = (graph.n(), graph.m());
+    // Dense indices are ranks of ids: 5, 7, 10, 20, 30, 40.
+    if n != 6 || m != 5 || graph.id(0) != 5 || graph.id(5) != 40 || graph.initial_pose(0).is_none()
+    {
+        return Err(Failure::Graph);
+    }
+
+    let mut parent = [0u32; N];
+    let mut label = [0u32; N];
+    let components =
+        connected_components(&graph, &mut parent, &mut label).map_err(|_| Failure::Components)?;
+    if components != 2 || label[..n] != [0, 0, 1, 1, 1, 1] {
+        return Err(Failure::Graph);
+    }
+
+    let mut f = [0f64; 64];
+    let mut i = [0u32; 32];
+    let mut arena = Arena::new(&mut f, &mut i);
+    let a = arena.f64s(black_box(16)).map_err(|_| Failure::Arena)?;
+    a[15] = 1.5;
+    let peak = {
+        let mut scope = arena.scope();
+        let b = scope.idx(black_box(20)).map_err(|_| Failure::Arena)?;
+        b[19] = 3;
+        if scope.f64s(black_box(1000)).is_ok() || scope.check(Req::f64s(48)).is_err() {
+            return Err(Failure::Arena);
+        }
+        scope.high_water()
+    };
+    arena.absorb(peak);
+    if arena.available() != (Req { f64s: 48, idx: 32 }) || a[15] != 1.5 {
+        return Err(Failure::Arena);
+    }
+    let hw = arena.high_water();
+    if hw != (Req { f64s: 16, idx: 20 }) {
+        return Err(Failure::Arena);
+    }
+
+    Ok(black_box(Report {
+        n,
+        m,
+        components,
+        high_water: (hw.f64s, hw.idx),
+    }))
+}

@@ -1,0 +1,292 @@
+//! Verification (Theorem 7, Appendix C): Lambda = SymBlockDiag_d(Q~ Y^T Y), S = Q~ - Lambda, and a
+//! proof that lambda_min(S) >= -eta by one sparse LDL^T of the explicit certificate matrix with the
+//! translation of PIN pinned and only the rotation block shifted (`../shared/notes-certificate.md`):
+//!
+//! [ L_r  V_r ; V_r^T  L(G~rho) + Sigma~ - Lambda + eta I ] > 0  <=>  S + eta I > 0.
+//!
+//! When the factorization fails, [`min_eigenpair`] (LOBPCG, block size 1, preconditioned) finds the
+//! direction of negative curvature that the staircase uses to escape the saddle.
+
+use crate::matrices::{fill_certificate, Factor};
+use crate::sparse::SparseError;
+use crate::stiefel::{inner, norm, sub_block_products, Rng, Shape};
+use crate::trust_region::{Counters, OptError, Problem};
+use crate::workspace::{Arena, OutOfMemory, Req};
+
+/// Result of trying one shift.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ShiftTest {
+    /// S + eta I factored: lambda_min(S) > -eta (up to `floor`, the factorization's rounding bound).
+    Proven {
+        /// The shift tried.
+        eta: f64,
+        /// Rounding-error bound of the factorization, to be added to eta.
+        floor: f64,
+    },
+    /// A non-positive pivot at this (original) column: S + eta I is not positive definite.
+    Failed {
+        /// Column of the explicit matrix where the pivot failed.
+        column: usize,
+    },
+}
+
+/// Try one shift: fill the explicit certificate with Lambda and eta, factor, report.
+pub fn test_shift(
+    factor: &mut Factor<'_>,
+    d: usize,
+    n: usize,
+    edges: &[crate::graph::Edge],
+    lambda: &[f64],
+    eta: f64,
+) -> Result<ShiftTest, SparseError> {
+    fill_certificate(&factor.pattern, d, n, edges, lambda, eta, factor.values);
+    match factor.factor() {
+        Ok(()) => Ok(ShiftTest::Proven {
+            eta,
+            floor: rounding_floor(factor),
+        }),
+        Err(SparseError::NotPositiveDefinite { column }) => Ok(ShiftTest::Failed { column }),
+        Err(e) => Err(e),
+    }
+}
+
+/// Backward-error bound of a successful LDL^T in floating point (Higham, Thm 10.3 adapted):
+/// A + dA = L D L^T with |dA| <= gamma_c |L||D||L^T|, c the longest column of L plus one, so
+/// ||dA||_2 <= gamma_c max_i (|L||D||L^T| 1)_i. This bounds the rounding of the factorization of
+/// the assembled matrix; see the module notes for what it does not cover.
+/// The same bound covers the rounding in assembling the entries (|A| <= |L||D||L^T|), hence the 2.
+pub fn rounding_floor(factor: &mut Factor<'_>) -> f64 {
+    factor.backward_error_bound()
+}
+
+/// Memory of [`min_eigenpair`]: seven vectors of dn.
+pub fn eig_req(d: usize, n: usize) -> Req {
+    Req::f64s(7 * d * n)
+}
+
+/// Scratch for the eigen-solver.
+pub struct EigScratch<'a> {
+    x: &'a mut [f64],
+    ax: &'a mut [f64],
+    w: &'a mut [f64],
+    aw: &'a mut [f64],
+    p: &'a mut [f64],
+    ap: &'a mut [f64],
+    tmp: &'a mut [f64],
+}
+
+impl<'a> EigScratch<'a> {
+    /// Carve from an arena.
+    pub fn new(d: usize, n: usize, arena: &mut Arena<'a>) -> Result<Self, OutOfMemory> {
+        let len = d * n;
+        Ok(EigScratch {
+            x: arena.f64s(len)?,
+            ax: arena.f64s(len)?,
+            w: arena.f64s(len)?,
+            aw: arena.f64s(len)?,
+            p: arena.f64s(len)?,
+            ap: arena.f64s(len)?,
+            tmp: arena.f64s(len)?,
+        })
+    }
+
+    /// The last computed eigenvector estimate (unit norm).
+    pub fn vector(&self) -> &[f64] {
+        self.x
+    }
+}
+
+/// Outcome of the eigen-solver.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EigResult {
+    /// Rayleigh quotient of the returned vector (an upper bound on lambda_min(S)).
+    pub theta: f64,
+    /// Residual norm ||S x - theta x||.
+    pub residual: f64,
+    /// Whether the residual tolerance was met.
+    pub converged: bool,
+    /// Iterations used.
+    pub iterations: u64,
+}
+
+/// S v = v Q~ - v Lambda for a row vector v (shape r = 1).
+fn s_product<P: Problem>(
+    problem: &mut P,
+    lambda: &[f64],
+    shape: Shape,
+    v: &[f64],
+    out: &mut [f64],
+    counters: &mut Counters,
+) -> Result<(), OptError> {
+    problem.q_product(v, shape, out)?;
+    counters.q_products += 1;
+    sub_block_products(v, lambda, shape, out);
+    Ok(())
+}
+
+fn normalize(v: &mut [f64]) -> f64 {
+    let nv = norm(v);
+    if nv > 0.0 && nv.is_finite() {
+        for x in v.iter_mut() {
+            *x /= nv;
+        }
+    }
+    nv
+}
+
+/// Remove from `v` (and `av`) its components along the unit vectors `basis` (with images `abasis`).
+fn orthogonalize(v: &mut [f64], av: &mut [f64], basis: &[&[f64]], abasis: &[&[f64]]) {
+    for _ in 0..2 {
+        for (b, ab) in basis.iter().zip(abasis) {
+            let c = inner(v, b);
+            for ((x, ax), (bv, abv)) in v.iter_mut().zip(av.iter_mut()).zip(b.iter().zip(ab.iter()))
+            {
+                *x -= c * bv;
+                *ax -= c * abv;
+            }
+        }
+    }
+}
+
+/// Smallest eigenpair of S = Q~ - Lambda by LOBPCG (block size 1) preconditioned with the
+/// problem's preconditioner, from a seeded random start. `max_iterations` is a hard limit.
+#[allow(clippy::too_many_arguments)]
+pub fn min_eigenpair<P: Problem>(
+    problem: &mut P,
+    lambda: &[f64],
+    d: usize,
+    n: usize,
+    max_iterations: u64,
+    rel_tol: f64,
+    seed: u64,
+    counters: &mut Counters,
+    s: &mut EigScratch<'_>,
+) -> Result<EigResult, OptError> {
+    let shape = Shape { r: 1, d, n };
+    let mut rng = Rng::new(seed);
+    for v in s.x.iter_mut() {
+        *v = rng.normal();
+    }
+    normalize(s.x);
+    s_product(problem, lambda, shape, s.x, s.ax, counters)?;
+    let mut theta = inner(s.x, s.ax);
+    let mut have_p = false;
+    let mut residual = f64::INFINITY;
+    let mut iterations = 0u64;
+    let mut scale = libm::fabs(theta).max(1e-300);
+    while iterations < max_iterations {
+        // Residual r = S x - theta x, kept in w.
+        for ((w, ax), x) in s.w.iter_mut().zip(s.ax.iter()).zip(s.x.iter()) {
+            *w = ax - theta * x;
+        }
+        residual = norm(s.w);
+        scale = scale.max(libm::fabs(theta));
+        if residual <= rel_tol * scale {
+            return Ok(EigResult {
+                theta,
+                residual,
+                converged: true,
+                iterations,
+            });
+        }
+        iterations += 1;
+        counters.eig_iterations += 1;
+        // Preconditioned residual.
+        s.tmp.copy_from_slice(s.w);
+        problem.precondition(s.tmp, shape, s.w)?;
+        s_product(problem, lambda, shape, s.w, s.aw, counters)?;
+        // Orthonormal basis [x, w, p] with images under S.
+        orthogonalize(s.w, s.aw, &[&*s.x], &[&*s.ax]);
+        let nw = norm(s.w);
+        let mut k = 1usize;
+        if nw > 1e-14 && nw.is_finite() {
+            for (w, aw) in s.w.iter_mut().zip(s.aw.iter_mut()) {
+                *w /= nw;
+                *aw /= nw;
+            }
+            k = 2;
+        }
+        let mut use_p = false;
+        if have_p {
+            if k == 2 {
+                orthogonalize(s.p, s.ap, &[&*s.x, &*s.w], &[&*s.ax, &*s.aw]);
+            } else {
+                orthogonalize(s.p, s.ap, &[&*s.x], &[&*s.ax]);
+            }
+            let np = norm(s.p);
+            if np > 1e-14 && np.is_finite() {
+                for (p, ap) in s.p.iter_mut().zip(s.ap.iter_mut()) {
+                    *p /= np;
+                    *ap /= np;
+                }
+                use_p = true;
+            }
+        }
+        if k == 1 && !use_p {
+            return Ok(EigResult {
+                theta,
+                residual,
+                converged: false,
+                iterations,
+            });
+        }
+        // Rayleigh-Ritz on the basis (orthonormal: standard symmetric eigenproblem, order <= 3).
+        let mut h = [0.0f64; 9];
+        let mut order = 0usize;
+        let mut idx = [0usize; 3];
+        idx[order] = 0;
+        order += 1;
+        if k == 2 {
+            idx[order] = 1;
+            order += 1;
+        }
+        if use_p {
+            idx[order] = 2;
+            order += 1;
+        }
+        {
+            let vecs: [&[f64]; 3] = [&*s.x, &*s.w, &*s.p];
+            let avecs: [&[f64]; 3] = [&*s.ax, &*s.aw, &*s.ap];
+            for a in 0..order {
+                for b in 0..order {
+                    h[b * order + a] = 0.5
+                        * (inner(vecs[idx[a]], avecs[idx[b]]) + inner(vecs[idx[b]], avecs[idx[a]]));
+                }
+            }
+        }
+        let mut wv = [0.0; crate::dense::MAX_SMALL];
+        let mut ev = [0.0; crate::dense::MAX_SMALL * crate::dense::MAX_SMALL];
+        crate::dense::sym_eig(&h[..order * order], order, &mut wv, &mut ev)?;
+        // Smallest eigenvalue is last (decreasing order).
+        let c = &ev[(order - 1) * order..order * order];
+        let mut coef = [0.0f64; 3];
+        for a in 0..order {
+            coef[idx[a]] = c[a];
+        }
+        // New search direction p = cw w + cp p (the part outside x), then x = cx x + p.
+        for t in 0..s.x.len() {
+            let pn = coef[1] * s.w[t] + if use_p { coef[2] * s.p[t] } else { 0.0 };
+            let apn = coef[1] * s.aw[t] + if use_p { coef[2] * s.ap[t] } else { 0.0 };
+            s.p[t] = pn;
+            s.ap[t] = apn;
+            s.x[t] = coef[0] * s.x[t] + pn;
+            s.ax[t] = coef[0] * s.ax[t] + apn;
+        }
+        have_p = true;
+        let nx = norm(s.x);
+        if !(nx > 0.0) || !nx.is_finite() {
+            return Err(OptError::NonFinite);
+        }
+        for (x, ax) in s.x.iter_mut().zip(s.ax.iter_mut()) {
+            *x /= nx;
+            *ax /= nx;
+        }
+        theta = inner(s.x, s.ax);
+    }
+    Ok(EigResult {
+        theta,
+        residual,
+        converged: false,
+        iterations,
+    })
+}

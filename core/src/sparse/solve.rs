@@ -1,0 +1,177 @@
+//! Solves with a factor P A P^T = L D L^T, for n x nrhs right-hand sides stored row-major (the
+//! nrhs entries of each row contiguous, as the solver keeps its iterates).
+//!
+//! [`NumericCholesky::solve_in_place`] does the whole A^{-1} X; the pieces (permutations, L, D,
+//! L^T) work in factor order and are exposed for preconditioners and tests.
+
+use super::csc::check_len;
+use super::numeric::NumericCholesky;
+use super::symbolic::SymbolicCholesky;
+use super::SparseError;
+use crate::workspace::Req;
+
+/// f64 workspace for [`NumericCholesky::solve_in_place`] with `nrhs` right-hand sides.
+pub const fn solve_req(n: usize, nrhs: usize) -> Req {
+    Req::f64s(n.saturating_mul(nrhs))
+}
+
+/// `out[k, :] = x[perm[k], :]`: original order to factor order.
+pub fn permute_rows(
+    sym: &SymbolicCholesky<'_>,
+    x: &[f64],
+    out: &mut [f64],
+    nrhs: usize,
+) -> Result<(), SparseError> {
+    let len = sym.n().saturating_mul(nrhs);
+    check_len(x.len(), len)?;
+    check_len(out.len(), len)?;
+    for (k, &p) in sym.perm().iter().enumerate() {
+        let p = p as usize;
+        out[k * nrhs..(k + 1) * nrhs].copy_from_slice(&x[p * nrhs..(p + 1) * nrhs]);
+    }
+    Ok(())
+}
+
+/// `out[perm[k], :] = y[k, :]`: factor order back to original order.
+pub fn unpermute_rows(
+    sym: &SymbolicCholesky<'_>,
+    y: &[f64],
+    out: &mut [f64],
+    nrhs: usize,
+) -> Result<(), SparseError> {
+    let len = sym.n().saturating_mul(nrhs);
+    check_len(y.len(), len)?;
+    check_len(out.len(), len)?;
+    for (k, &p) in sym.perm().iter().enumerate() {
+        let p = p as usize;
+        out[p * nrhs..(p + 1) * nrhs].copy_from_slice(&y[k * nrhs..(k + 1) * nrhs]);
+    }
+    Ok(())
+}
+
+impl NumericCholesky<'_> {
+    /// Errors unless the factor is complete, matches `sym`, and `len` holds n x nrhs.
+    fn check_solve(
+        &self,
+        sym: &SymbolicCholesky<'_>,
+        len: usize,
+        nrhs: usize,
+    ) -> Result<(), SparseError> {
+        self.check_symbolic(sym)?;
+        if !self.factored {
+            return Err(SparseError::NotFactored);
+        }
+        self.check_block(len, nrhs)
+    }
+
+    /// `X <- A^{-1} X` for row-major n x nrhs `x`; `work` needs [`solve_req`] (at least n*nrhs).
+    pub fn solve_in_place(
+        &self,
+        sym: &SymbolicCholesky<'_>,
+        x: &mut [f64],
+        nrhs: usize,
+        work: &mut [f64],
+    ) -> Result<(), SparseError> {
+        self.check_solve(sym, x.len(), nrhs)?;
+        let len = x.len();
+        let Some(w) = work.get_mut(..len) else {
+            return Err(SparseError::DimensionMismatch {
+                expected: len,
+                found: work.len(),
+            });
+        };
+        permute_rows(sym, x, w, nrhs)?;
+        self.solve_l_in_place(sym, w, nrhs)?;
+        self.solve_d_in_place(sym, w, nrhs)?;
+        self.solve_lt_in_place(sym, w, nrhs)?;
+        unpermute_rows(sym, w, x, nrhs)
+    }
+
+    /// `Y <- L^{-1} Y` in factor order (forward substitution, unit diagonal).
+    pub fn solve_l_in_place(
+        &self,
+        sym: &SymbolicCholesky<'_>,
+        y: &mut [f64],
+        nrhs: usize,
+    ) -> Result<(), SparseError> {
+        self.check_solve(sym, y.len(), nrhs)?;
+        let lp = sym.l_col_ptr();
+        if nrhs == 1 {
+            for j in 0..self.n {
+                let yj = y[j];
+                if yj == 0.0 {
+                    continue;
+                }
+                for p in lp[j] as usize..lp[j + 1] as usize {
+                    y[self.l_row_idx[p] as usize] -= self.l_values[p] * yj;
+                }
+            }
+            return Ok(());
+        }
+        for j in 0..self.n {
+            // Rows below j live in `tail`; row j itself is the last row of `head`.
+            let (head, tail) = y.split_at_mut((j + 1) * nrhs);
+            let yj = &head[j * nrhs..];
+            for p in lp[j] as usize..lp[j + 1] as usize {
+                let r = self.l_row_idx[p] as usize - (j + 1);
+                let l = self.l_values[p];
+                for (t, s) in tail[r * nrhs..(r + 1) * nrhs].iter_mut().zip(yj) {
+                    *t -= l * s;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// `Y <- D^{-1} Y` in factor order.
+    pub fn solve_d_in_place(
+        &self,
+        sym: &SymbolicCholesky<'_>,
+        y: &mut [f64],
+        nrhs: usize,
+    ) -> Result<(), SparseError> {
+        self.check_solve(sym, y.len(), nrhs)?;
+        if nrhs == 0 {
+            return Ok(());
+        }
+        for (row, &s) in y.chunks_exact_mut(nrhs).zip(self.d_inv.iter()) {
+            for v in row {
+                *v *= s;
+            }
+        }
+        Ok(())
+    }
+
+    /// `Y <- L^{-T} Y` in factor order (backward substitution, unit diagonal).
+    pub fn solve_lt_in_place(
+        &self,
+        sym: &SymbolicCholesky<'_>,
+        y: &mut [f64],
+        nrhs: usize,
+    ) -> Result<(), SparseError> {
+        self.check_solve(sym, y.len(), nrhs)?;
+        let lp = sym.l_col_ptr();
+        if nrhs == 1 {
+            for j in (0..self.n).rev() {
+                let mut s = y[j];
+                for p in lp[j] as usize..lp[j + 1] as usize {
+                    s -= self.l_values[p] * y[self.l_row_idx[p] as usize];
+                }
+                y[j] = s;
+            }
+            return Ok(());
+        }
+        for j in (0..self.n).rev() {
+            let (head, tail) = y.split_at_mut((j + 1) * nrhs);
+            let yj = &mut head[j * nrhs..];
+            for p in lp[j] as usize..lp[j + 1] as usize {
+                let r = self.l_row_idx[p] as usize - (j + 1);
+                let l = self.l_values[p];
+                for (s, t) in yj.iter_mut().zip(&tail[r * nrhs..(r + 1) * nrhs]) {
+                    *s -= l * t;
+                }
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,484 @@
+//! Riemannian trust region with truncated (Steihaug-Toint) preconditioned conjugate gradient
+//! (Absil, Baker, Gallivan 2007; Boumal et al. 2016a), on St(d, r)^n, with the exact Hessian (43).
+//!
+//! The problem is reached through [`Problem`] (products with Q~ and the preconditioner); the
+//! manifold geometry is [`crate::stiefel`]. All vectors are caller scratch ([`RtrScratch`]).
+
+use crate::dense::DenseError;
+use crate::graph::MAX_D;
+use crate::stiefel::{axpy, inner, project_tangent, retract, sub_block_products, sym_block, Shape};
+use crate::workspace::{Arena, OutOfMemory, Req};
+
+/// Failures inside the optimizer: only bad numbers or a failed linear solve can cause them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum OptError {
+    /// A small dense kernel failed (non-finite iterate).
+    Dense(DenseError),
+    /// A cost or product was not finite.
+    NonFinite,
+    /// A sparse solve in a product or preconditioner failed.
+    Solve,
+}
+
+impl From<DenseError> for OptError {
+    fn from(e: DenseError) -> Self {
+        OptError::Dense(e)
+    }
+}
+
+/// What the optimizer needs from the problem: products with the data matrix and a preconditioner.
+pub trait Problem {
+    /// out = X Q~ for X of the given shape (r x dn, column-major).
+    fn q_product(&mut self, x: &[f64], shape: Shape, out: &mut [f64]) -> Result<(), OptError>;
+    /// out = X P^{-1}, an approximation of X Q~^{-1} (before projection to the tangent space).
+    fn precondition(&mut self, x: &[f64], shape: Shape, out: &mut [f64]) -> Result<(), OptError>;
+}
+
+/// Trust-region settings (defaults: the reference implementation's known-good values).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct RtrOptions {
+    /// Initial trust-region radius.
+    pub initial_radius: f64,
+    /// Accept a step when rho exceeds this.
+    pub acceptance: f64,
+    /// Grow the radius when rho exceeds this and the step hit the boundary.
+    pub expansion: f64,
+    /// Radius factor on rejection.
+    pub shrink: f64,
+    /// Radius factor on expansion.
+    pub grow: f64,
+    /// Stop when ||grad F|| is below this.
+    pub grad_tol: f64,
+    /// Stop when the preconditioned gradient norm is below this.
+    pub precon_grad_tol: f64,
+    /// Stop when an accepted step decreases F by less than this, relatively.
+    pub rel_decrease_tol: f64,
+    /// Stop when an accepted step is shorter than this.
+    pub step_tol: f64,
+    /// Outer iterations at most.
+    pub max_iterations: usize,
+    /// tCG iterations per outer iteration at most.
+    pub max_inner: usize,
+    /// tCG residual reduction target kappa (linear) and exponent theta (superlinear).
+    pub tcg_kappa: f64,
+    /// See `tcg_kappa`.
+    pub tcg_theta: f64,
+}
+
+impl Default for RtrOptions {
+    fn default() -> Self {
+        RtrOptions {
+            initial_radius: 1.0,
+            acceptance: 0.05,
+            expansion: 0.9,
+            shrink: 0.25,
+            grow: 2.5,
+            grad_tol: 1e-2,
+            precon_grad_tol: 1e-4,
+            rel_decrease_tol: 1e-6,
+            step_tol: 1e-3,
+            max_iterations: 1000,
+            max_inner: 10000,
+            tcg_kappa: 0.1,
+            tcg_theta: 1.0,
+        }
+    }
+}
+
+/// Global work limits shared by all staircase levels (hard limits: never exceeded).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct WorkLimits {
+    /// Trust-region (outer) iterations in total.
+    pub rtr_iterations: u64,
+    /// Hessian-vector products in total.
+    pub hvps: u64,
+    /// tCG iterations in total.
+    pub cg_iterations: u64,
+}
+
+impl WorkLimits {
+    /// No limit beyond the per-call options.
+    pub const UNLIMITED: WorkLimits = WorkLimits {
+        rtr_iterations: u64::MAX,
+        hvps: u64::MAX,
+        cg_iterations: u64::MAX,
+    };
+}
+
+/// Work done so far (monotone counters).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Counters {
+    /// Staircase levels visited.
+    pub staircase_levels: u64,
+    /// Trust-region outer iterations.
+    pub rtr_iterations: u64,
+    /// Hessian-vector products.
+    pub hvps: u64,
+    /// tCG iterations.
+    pub cg_iterations: u64,
+    /// Products with Q~ (cost and gradient evaluations, Hessian products included).
+    pub q_products: u64,
+    /// Eigen-solver iterations.
+    pub eig_iterations: u64,
+}
+
+/// Why the trust region stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum RtrStop {
+    /// ||grad F|| < grad_tol.
+    Gradient,
+    /// Preconditioned gradient norm below tolerance.
+    PreconditionedGradient,
+    /// Relative decrease below tolerance.
+    RelativeDecrease,
+    /// Step shorter than tolerance.
+    StepSize,
+    /// The per-call iteration limit.
+    MaxIterations,
+    /// A global work limit (iterations, HVPs or CG iterations) ran out.
+    Budget,
+    /// The radius collapsed (no progress possible in floating point).
+    RadiusCollapsed,
+}
+
+/// Result of one trust-region run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RtrResult {
+    /// F(Y) at the returned point.
+    pub cost: f64,
+    /// ||grad F(Y)||.
+    pub grad_norm: f64,
+    /// Why it stopped.
+    pub stop: RtrStop,
+    /// Outer iterations of this run.
+    pub iterations: u64,
+}
+
+/// Scratch vectors for [`rtr`], each of r_max * d * n entries, plus two n*d*d block buffers.
+pub struct RtrScratch<'a> {
+    yq: &'a mut [f64],
+    grad: &'a mut [f64],
+    eta: &'a mut [f64],
+    heta: &'a mut [f64],
+    res: &'a mut [f64],
+    z: &'a mut [f64],
+    delta: &'a mut [f64],
+    hdelta: &'a mut [f64],
+    y_new: &'a mut [f64],
+    yq_new: &'a mut [f64],
+    tmp: &'a mut [f64],
+    lambda: &'a mut [f64],
+}
+
+const RTR_VECTORS: usize = 11;
+
+impl<'a> RtrScratch<'a> {
+    /// Memory for rank up to `r_max`.
+    pub fn req(r_max: usize, d: usize, n: usize) -> Req {
+        Req::f64s(RTR_VECTORS * r_max * d * n + n * d * d)
+    }
+    /// Carve from an arena.
+    pub fn new(
+        r_max: usize,
+        d: usize,
+        n: usize,
+        arena: &mut Arena<'a>,
+    ) -> Result<Self, OutOfMemory> {
+        let len = r_max * d * n;
+        Ok(RtrScratch {
+            yq: arena.f64s(len)?,
+            grad: arena.f64s(len)?,
+            eta: arena.f64s(len)?,
+            heta: arena.f64s(len)?,
+            res: arena.f64s(len)?,
+            z: arena.f64s(len)?,
+            delta: arena.f64s(len)?,
+            hdelta: arena.f64s(len)?,
+            y_new: arena.f64s(len)?,
+            yq_new: arena.f64s(len)?,
+            tmp: arena.f64s(len)?,
+            lambda: arena.f64s(n * d * d)?,
+        })
+    }
+}
+
+/// Lambda = SymBlockDiag_d(Y^T (Y Q~)) (Theorem 7), n blocks of d x d, from Y and YQ.
+pub fn lambda_blocks(y: &[f64], yq: &[f64], shape: Shape, out: &mut [f64]) {
+    let (r, d) = (shape.r, shape.d);
+    let bs = shape.block();
+    let mut s = [0.0; MAX_D * MAX_D];
+    for i in 0..shape.n {
+        sym_block(
+            &y[i * bs..(i + 1) * bs],
+            &yq[i * bs..(i + 1) * bs],
+            r,
+            d,
+            &mut s,
+        );
+        out[i * d * d..(i + 1) * d * d].copy_from_slice(&s[..d * d]);
+    }
+}
+
+/// grad F(Y) = Proj_Y(2 Y Q~) (42), from Y Q~.
+fn gradient(y: &[f64], yq: &[f64], shape: Shape, grad: &mut [f64]) {
+    for (g, v) in grad.iter_mut().zip(yq) {
+        *g = 2.0 * v;
+    }
+    project_tangent(y, grad, shape);
+}
+
+fn check_finite(x: f64) -> Result<f64, OptError> {
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(OptError::NonFinite)
+    }
+}
+
+struct Ctx<'p, P: Problem> {
+    problem: &'p mut P,
+    shape: Shape,
+    counters: &'p mut Counters,
+    limits: WorkLimits,
+}
+
+impl<P: Problem> Ctx<'_, P> {
+    /// Hess F(Y)[V] = Proj_Y(2 V Q~ - 2 V Lambda) (43), with Lambda = SymBlockDiag(Y^T Y Q~).
+    fn hess(
+        &mut self,
+        y: &[f64],
+        lambda: &[f64],
+        v: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), OptError> {
+        self.problem.q_product(v, self.shape, out)?;
+        self.counters.q_products += 1;
+        self.counters.hvps += 1;
+        sub_block_products(v, lambda, self.shape, out);
+        for o in out.iter_mut() {
+            *o *= 2.0;
+        }
+        project_tangent(y, out, self.shape);
+        Ok(())
+    }
+
+    fn precon(&mut self, y: &[f64], v: &[f64], out: &mut [f64]) -> Result<(), OptError> {
+        self.problem.precondition(v, self.shape, out)?;
+        project_tangent(y, out, self.shape);
+        Ok(())
+    }
+
+    fn cost(&mut self, y: &[f64], yq: &mut [f64]) -> Result<f64, OptError> {
+        self.problem.q_product(y, self.shape, yq)?;
+        self.counters.q_products += 1;
+        check_finite(inner(y, yq))
+    }
+
+    fn hvp_budget_left(&self) -> bool {
+        self.counters.hvps < self.limits.hvps
+            && self.counters.cg_iterations < self.limits.cg_iterations
+    }
+}
+
+/// Outcome of one truncated-CG solve.
+struct TcgOut {
+    hit_boundary: bool,
+    out_of_budget: bool,
+}
+
+/// Steihaug-Toint truncated CG for the trust-region subproblem, preconditioned, in the tangent space.
+#[allow(clippy::too_many_arguments)]
+fn tcg<P: Problem>(
+    ctx: &mut Ctx<'_, P>,
+    opts: &RtrOptions,
+    y: &[f64],
+    lambda: &[f64],
+    grad: &[f64],
+    radius: f64,
+    s: &mut TcgVecs<'_>,
+) -> Result<TcgOut, OptError> {
+    s.eta.fill(0.0);
+    s.heta.fill(0.0);
+    s.res.copy_from_slice(grad);
+    ctx.precon(y, s.res, s.z)?;
+    let mut z_r = inner(s.z, s.res);
+    let mut d_pd = z_r;
+    let mut e_pd = 0.0;
+    let mut e_pe = 0.0;
+    for (dl, zv) in s.delta.iter_mut().zip(s.z.iter()) {
+        *dl = -zv;
+    }
+    let norm_r0 = libm::sqrt(inner(s.res, s.res));
+    let target = norm_r0 * libm::pow(norm_r0, opts.tcg_theta).min(opts.tcg_kappa);
+    let r2 = radius * radius;
+    for _ in 0..opts.max_inner {
+        if !ctx.hvp_budget_left() {
+            return Ok(TcgOut {
+                hit_boundary: false,
+                out_of_budget: true,
+            });
+        }
+        ctx.counters.cg_iterations += 1;
+        ctx.hess(y, lambda, s.delta, s.hdelta)?;
+        let d_hd = check_finite(inner(s.delta, s.hdelta))?;
+        let alpha = z_r / d_hd;
+        let e_pe_new = e_pe + 2.0 * alpha * e_pd + alpha * alpha * d_pd;
+        if d_hd <= 0.0 || e_pe_new >= r2 || !alpha.is_finite() {
+            // Step to the boundary along delta (the M-norm of eta + tau delta equals the radius).
+            let disc = (e_pd * e_pd + d_pd * (r2 - e_pe)).max(0.0);
+            let tau = (-e_pd + libm::sqrt(disc)) / d_pd;
+            let tau = if tau.is_finite() { tau } else { 0.0 };
+            axpy(tau, s.delta, s.eta);
+            axpy(tau, s.hdelta, s.heta);
+            return Ok(TcgOut {
+                hit_boundary: true,
+                out_of_budget: false,
+            });
+        }
+        e_pe = e_pe_new;
+        axpy(alpha, s.delta, s.eta);
+        axpy(alpha, s.hdelta, s.heta);
+        axpy(alpha, s.hdelta, s.res);
+        // Re-project the residual: keeps it tangent against accumulated rounding.
+        project_tangent(y, s.res, ctx.shape);
+        let norm_r = libm::sqrt(inner(s.res, s.res));
+        if norm_r <= target {
+            break;
+        }
+        ctx.precon(y, s.res, s.z)?;
+        let z_r_new = inner(s.z, s.res);
+        let beta = z_r_new / z_r;
+        z_r = z_r_new;
+        if !beta.is_finite() || z_r <= 0.0 {
+            break;
+        }
+        for (dl, zv) in s.delta.iter_mut().zip(s.z.iter()) {
+            *dl = -zv + beta * *dl;
+        }
+        e_pd = beta * (e_pd + alpha * d_pd);
+        d_pd = z_r + beta * beta * d_pd;
+    }
+    Ok(TcgOut {
+        hit_boundary: false,
+        out_of_budget: false,
+    })
+}
+
+struct TcgVecs<'s> {
+    eta: &'s mut [f64],
+    heta: &'s mut [f64],
+    res: &'s mut [f64],
+    z: &'s mut [f64],
+    delta: &'s mut [f64],
+    hdelta: &'s mut [f64],
+}
+
+/// Run the trust region from `y` (of `shape`, updated in place) until a stopping rule fires.
+pub fn rtr<P: Problem>(
+    problem: &mut P,
+    y: &mut [f64],
+    shape: Shape,
+    opts: &RtrOptions,
+    limits: WorkLimits,
+    counters: &mut Counters,
+    scratch: &mut RtrScratch<'_>,
+) -> Result<RtrResult, OptError> {
+    let len = shape.len();
+    let y = &mut y[..len];
+    let mut ctx = Ctx {
+        problem,
+        shape,
+        counters,
+        limits,
+    };
+    let yq = &mut scratch.yq[..len];
+    let grad = &mut scratch.grad[..len];
+    let y_new = &mut scratch.y_new[..len];
+    let yq_new = &mut scratch.yq_new[..len];
+    let tmp = &mut scratch.tmp[..len];
+    let lambda = &mut scratch.lambda[..shape.n * shape.d * shape.d];
+    let mut vecs = TcgVecs {
+        eta: &mut scratch.eta[..len],
+        heta: &mut scratch.heta[..len],
+        res: &mut scratch.res[..len],
+        z: &mut scratch.z[..len],
+        delta: &mut scratch.delta[..len],
+        hdelta: &mut scratch.hdelta[..len],
+    };
+    let mut f = ctx.cost(y, yq)?;
+    gradient(y, yq, shape, grad);
+    lambda_blocks(y, yq, shape, lambda);
+    let mut grad_norm = libm::sqrt(inner(grad, grad));
+    let mut radius = opts.initial_radius;
+    let mut iterations = 0u64;
+    let stop = loop {
+        if grad_norm < opts.grad_tol {
+            break RtrStop::Gradient;
+        }
+        ctx.precon(y, grad, tmp)?;
+        let pg = libm::sqrt(inner(grad, tmp).max(0.0));
+        if pg < opts.precon_grad_tol {
+            break RtrStop::PreconditionedGradient;
+        }
+        if iterations as usize >= opts.max_iterations {
+            break RtrStop::MaxIterations;
+        }
+        if ctx.counters.rtr_iterations >= ctx.limits.rtr_iterations || !ctx.hvp_budget_left() {
+            break RtrStop::Budget;
+        }
+        if !(radius > 1e-300) {
+            break RtrStop::RadiusCollapsed;
+        }
+        iterations += 1;
+        ctx.counters.rtr_iterations += 1;
+        let out = tcg(&mut ctx, opts, y, lambda, grad, radius, &mut vecs)?;
+        // Model decrease: -<grad, eta> - 1/2 <eta, Hess eta>.
+        let model_decrease = -inner(grad, vecs.eta) - 0.5 * inner(vecs.eta, vecs.heta);
+        retract(y, vecs.eta, shape, y_new)?;
+        let f_new = ctx.cost(y_new, yq_new)?;
+        let actual = f - f_new;
+        // Rounding guard as in Manopt: near convergence both decreases are at roundoff level.
+        let guard = 1e-12 * libm::fabs(f).max(1.0);
+        let rho = (actual + guard) / (model_decrease + guard);
+        let step = libm::sqrt(inner(vecs.eta, vecs.eta));
+        let accepted = model_decrease > 0.0 && rho > opts.acceptance && f_new <= f;
+        if !accepted {
+            radius *= opts.shrink;
+        } else if rho > opts.expansion && out.hit_boundary {
+            radius *= opts.grow;
+        }
+        if accepted {
+            y.copy_from_slice(y_new);
+            yq.copy_from_slice(yq_new);
+            let f_old = f;
+            f = f_new;
+            gradient(y, yq, shape, grad);
+            lambda_blocks(y, yq, shape, lambda);
+            grad_norm = libm::sqrt(inner(grad, grad));
+            if (f_old - f) / libm::fabs(f_old).max(1e-300) < opts.rel_decrease_tol {
+                break RtrStop::RelativeDecrease;
+            }
+            if step < opts.step_tol {
+                break RtrStop::StepSize;
+            }
+        } else if out.out_of_budget {
+            break RtrStop::Budget;
+        } else if step < opts.step_tol * 1e-6 && radius < opts.step_tol * 1e-6 {
+            break RtrStop::RadiusCollapsed;
+        }
+        if out.out_of_budget {
+            break RtrStop::Budget;
+        }
+    };
+    Ok(RtrResult {
+        cost: f,
+        grad_norm,
+        stop,
+        iterations,
+    })
+}

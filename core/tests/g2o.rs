@@ -1,0 +1,497 @@
+//! Integration tests of the streaming g2o reader and writer (std is fine here).
+
+use core::convert::Infallible;
+
+use embedded_io::{ErrorType, Read, Write};
+use sesync_core::g2o::{
+    edge_weights_2d, edge_weights_3d, quaternion_to_rotation, read_g2o, rotation_to_quaternion,
+    write_edge, write_g2o, write_vertex, ReadOptions, ReadSummary, WriteError,
+    DEFAULT_LINE_CAPACITY,
+};
+use sesync_core::graph::id_table_len;
+use sesync_core::{Edge, GraphStorage, ParseError, ParseErrorKind, Pose};
+
+const ZERO_EDGE: Edge = Edge {
+    i: 0,
+    j: 0,
+    r: [0.0; 9],
+    t: [0.0; 3],
+    kappa: 0.0,
+    tau: 0.0,
+};
+
+/// A graph read into owned buffers: everything `finish` produced, plus the summary.
+#[derive(Debug)]
+struct Loaded {
+    d: usize,
+    edges: Vec<Edge>,
+    ids: Vec<u64>,
+    poses: Vec<Option<Pose>>,
+    summary: ReadSummary,
+}
+
+/// Hands out at most `chunk` bytes per `read`, to exercise line reassembly.
+struct Chunked<'a> {
+    data: &'a [u8],
+    chunk: usize,
+}
+
+impl ErrorType for Chunked<'_> {
+    type Error = Infallible;
+}
+
+impl Read for Chunked<'_> {
+    fn read(&mut self, buf: &mut [u8]) -> Result<usize, Infallible> {
+        let n = self.chunk.min(buf.len()).min(self.data.len());
+        buf[..n].copy_from_slice(&self.data[..n]);
+        self.data = &self.data[n..];
+        Ok(n)
+    }
+}
+
+/// An in-memory sink (embedded-io's Vec impl needs its `alloc` feature).
+#[derive(Default)]
+struct Sink(Vec<u8>);
+
+impl ErrorType for Sink {
+    type Error = Infallible;
+}
+
+impl Write for Sink {
+    fn write(&mut self, buf: &[u8]) -> Result<usize, Infallible> {
+        self.0.extend_from_slice(buf);
+        Ok(buf.len())
+    }
+    fn flush(&mut self) -> Result<(), Infallible> {
+        Ok(())
+    }
+}
+
+/// A sink that refuses every byte.
+struct Stuck;
+
+impl ErrorType for Stuck {
+    type Error = Infallible;
+}
+
+impl Write for Stuck {
+    fn write(&mut self, _: &[u8]) -> Result<usize, Infallible> {
+        Ok(0)
+    }
+    fn flush(&mut self) -> Result<(), Infallible> {
+        Ok(())
+    }
+}
+
+fn load_from<R: Read>(
+    reader: R,
+    line_cap: usize,
+    opts: &ReadOptions,
+) -> Result<Loaded, ParseError> {
+    let cap = 64;
+    let mut edges = vec![ZERO_EDGE; cap];
+    let mut ids = vec![0u64; cap];
+    let mut poses = vec![None; cap];
+    let mut table = vec![0u32; id_table_len(cap)];
+    let mut buf = vec![0u8; line_cap];
+    let mut storage = GraphStorage::new(&mut edges, &mut ids, &mut poses, &mut table).unwrap();
+    let summary = read_g2o(reader, &mut buf, &mut storage, opts)?;
+    let g = storage.finish().map_err(|e| ParseError {
+        line: 0,
+        kind: ParseErrorKind::Graph(e),
+    })?;
+    Ok(Loaded {
+        d: g.d(),
+        edges: g.edges().to_vec(),
+        ids: (0..g.n()).map(|k| g.id(k)).collect(),
+        poses: (0..g.n()).map(|k| g.initial_pose(k)).collect(),
+        summary,
+    })
+}
+
+fn load(text: &str) -> Loaded {
+    load_from(
+        text.as_bytes(),
+        DEFAULT_LINE_CAPACITY,
+        &ReadOptions::default(),
+    )
+    .unwrap()
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs().max(1e-300)
+}
+
+fn assert_close(a: &[f64], b: &[f64], tol: f64) {
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(b) {
+        assert!((x - y).abs() <= tol, "{a:?} vs {b:?}");
+    }
+}
+
+const SMALL_2D: &str = "\
+VERTEX_SE2 10 0 0 0
+VERTEX_SE2 20 1.5 -0.25 0.3
+EDGE_SE2 10 20 1.5 -0.25 0.3 4 1 0 2 0 7
+EDGE_SE2 20 30 0.1 2e-3 -3.0 10 0 0 10 0 100
+EDGE_SE2 30 10 -1 0.5 1.25 5.0000e+01 0 0.5 50 -0.5 25
+";
+
+const SMALL_3D: &str = "\
+VERTEX_SE3:QUAT 5 0 0 0 0 0 0 1
+VERTEX_SE3:QUAT 7 1 2 3 0.1 0.2 0.3 0.9
+EDGE_SE3:QUAT 5 7 1 2 3 0.1 0.2 0.3 0.9 1 0 0 0.1 0 0 2 0 0 0 0 4 0 0 0 2 1 0 2 0 4
+EDGE_SE3:QUAT 7 9 0 0 1 0 0 0.7071067811865476 0.7071067811865476 10 0 0 0 0 0 10 0 0 0 0 10 0 0 0 20 0 0 20 0 20
+EDGE_SE3:QUAT 9 5 0.5 0.5 0.5 1 0 0 0 3 0 0 0 0 0 3 0 0 0 0 3 0 0 0 5 0 0 5 0 5
+";
+
+#[test]
+fn hand_checked_weights_2d() {
+    // [[4,1],[1,2]]^-1 has trace (4+2)/7, so tau = 2 / (6/7) = 7/3; kappa = I33 = 7.
+    let (kappa, tau) = edge_weights_2d(&[4.0, 1.0, 0.0, 2.0, 0.0, 7.0]).unwrap();
+    assert_eq!(kappa, 7.0);
+    assert!(rel(tau, 7.0 / 3.0) < 1e-15, "{tau}");
+    // Off-diagonal rotation/translation coupling is ignored by the reduction but checked for SPD.
+    let (kappa, tau) = edge_weights_2d(&[50.0, 0.0, 0.5, 50.0, -0.5, 25.0]).unwrap();
+    assert_eq!(kappa, 25.0);
+    assert!(rel(tau, 50.0) < 1e-15, "{tau}");
+    assert_eq!(
+        edge_weights_2d(&[1.0, 0.0, 2.0, 1.0, 0.0, 1.0]),
+        Err(ParseErrorKind::InformationNotPositiveDefinite)
+    );
+}
+
+#[test]
+fn hand_checked_weights_3d() {
+    // Translation diag(1, 2, 4): tr inv = 1.75, tau = 3 / 1.75 = 12/7.
+    // Rotation [[2,1,0],[1,2,0],[0,0,4]]: tr inv = 4/3 + 1/4 = 19/12, kappa = 3 / (2 * 19/12) = 18/19.
+    #[rustfmt::skip]
+    let info = [
+        1.0, 0.0, 0.0, 0.1, 0.0, 0.0,
+             2.0, 0.0, 0.0, 0.0, 0.0,
+                  4.0, 0.0, 0.0, 0.0,
+                       2.0, 1.0, 0.0,
+                            2.0, 0.0,
+                                 4.0,
+    ];
+    let (kappa, tau) = edge_weights_3d(&info).unwrap();
+    assert!(rel(kappa, 18.0 / 19.0) < 1e-15, "{kappa}");
+    assert!(rel(tau, 12.0 / 7.0) < 1e-15, "{tau}");
+    // Same blocks, but a coupling so strong that the 6x6 matrix is indefinite.
+    let mut bad = info;
+    bad[3] = 5.0;
+    assert_eq!(
+        edge_weights_3d(&bad),
+        Err(ParseErrorKind::InformationNotPositiveDefinite)
+    );
+}
+
+#[test]
+fn reads_small_2d_graph() {
+    let g = load(SMALL_2D);
+    assert_eq!(g.d, 2);
+    assert_eq!(g.ids, vec![10, 20, 30]);
+    assert_eq!(g.edges.len(), 3);
+    assert_eq!(
+        g.summary,
+        ReadSummary {
+            lines: 5,
+            edges: 3,
+            vertices: 2,
+            blank: 0,
+            comments: 0,
+            skipped: 0,
+        }
+    );
+    let e = &g.edges[0];
+    assert_eq!((e.i, e.j), (0, 1));
+    assert_eq!(e.t[..2], [1.5, -0.25]);
+    let (c, s) = (0.3f64.cos(), 0.3f64.sin());
+    assert_close(&e.r[..4], &[c, s, -s, c], 1e-15);
+    assert_eq!(e.kappa, 7.0);
+    assert!(rel(e.tau, 7.0 / 3.0) < 1e-15);
+    let e = &g.edges[1];
+    assert_eq!((e.i, e.j), (1, 2));
+    assert_eq!(e.t[..2], [0.1, 0.002]);
+    assert_eq!((e.kappa, e.tau), (100.0, 10.0));
+    let e = &g.edges[2];
+    assert_eq!((e.i, e.j), (2, 0));
+    assert_eq!(e.kappa, 25.0);
+    assert!(rel(e.tau, 50.0) < 1e-15);
+    assert_eq!(g.poses[0], Some(Pose::identity(2)));
+    let p = g.poses[1].unwrap();
+    assert_eq!(p.t[..2], [1.5, -0.25]);
+    assert_close(&p.r[..4], &[c, s, -s, c], 1e-15);
+    assert_eq!(g.poses[2], None);
+}
+
+#[test]
+fn reads_small_3d_graph() {
+    let g = load(SMALL_3D);
+    assert_eq!(g.d, 3);
+    assert_eq!(g.ids, vec![5, 7, 9]);
+    let e = &g.edges[0];
+    assert!(rel(e.kappa, 18.0 / 19.0) < 1e-15);
+    assert!(rel(e.tau, 12.0 / 7.0) < 1e-15);
+    assert_eq!(e.t, [1.0, 2.0, 3.0]);
+    // The quaternion (0.1, 0.2, 0.3, 0.9) is not unit: the reader normalises it.
+    let n = (0.01f64 + 0.04 + 0.09 + 0.81).sqrt();
+    let (x, y, z, w) = (0.1 / n, 0.2 / n, 0.3 / n, 0.9 / n);
+    let r00 = 1.0 - 2.0 * (y * y + z * z);
+    let r10 = 2.0 * (x * y + z * w);
+    let r01 = 2.0 * (x * y - z * w);
+    assert_close(&[e.r[0], e.r[1], e.r[3]], &[r00, r10, r01], 1e-15);
+    // 90 degrees about z: R = [[0,-1,0],[1,0,0],[0,0,1]].
+    let e = &g.edges[1];
+    assert_close(&e.r, &[0.0, 1.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 1.0], 1e-15);
+    assert!(rel(e.kappa, 10.0) < 1e-15 && rel(e.tau, 10.0) < 1e-15);
+    // 180 degrees about x.
+    let e = &g.edges[2];
+    assert_close(
+        &e.r,
+        &[1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0],
+        1e-15,
+    );
+    assert!(rel(e.kappa, 2.5) < 1e-15 && rel(e.tau, 3.0) < 1e-15);
+    assert_eq!(g.poses[0], Some(Pose::IDENTITY));
+    assert_eq!(g.poses[1].unwrap().t, [1.0, 2.0, 3.0]);
+    assert_eq!(g.poses[2], None);
+}
+
+#[test]
+fn crlf_tabs_comments_and_spaces_are_equivalent() {
+    let messy = "# a comment\r\n\r\n   \t \r\nVERTEX_SE2\t10  0 0\t0\r\n  # indented comment\r\n\
+        VERTEX_SE2 20 1.5 -0.25 0.3   \r\n\tEDGE_SE2 10\t\t20 1.5 -0.25 0.3 4 1 0 2 0 7\r\n\
+        EDGE_SE2 20 30 0.1 2e-3 -3.0 10 0 0 10 0 100\r\n\r\n\
+        EDGE_SE2  30 10 -1 0.5 1.25 5.0000e+01 0 0.5 50 -0.5 25";
+    let a = load(SMALL_2D);
+    let b = load(messy);
+    assert_eq!(a.edges, b.edges);
+    assert_eq!(a.ids, b.ids);
+    assert_eq!(a.poses, b.poses);
+    assert_eq!(b.summary.lines, 10);
+    assert_eq!(b.summary.blank, 3);
+    assert_eq!(b.summary.comments, 2);
+    assert_eq!(b.summary.edges, 3);
+    assert_eq!(b.summary.vertices, 2);
+}
+
+#[test]
+fn unknown_tags_fail_or_are_counted() {
+    let text = "VERTEX_SE2 0 0 0 0\nFIX 0\nVERTEX_XY 5 1 2\nEDGE_SE2 0 1 1 0 0 1 0 0 1 0 1\n\
+        EDGE_SE2_XY 1 5 1 2 1 0 1\n# done\n";
+    let err = load_from(text.as_bytes(), 128, &ReadOptions::default()).unwrap_err();
+    assert_eq!(
+        err,
+        ParseError {
+            line: 2,
+            kind: ParseErrorKind::UnknownTag
+        }
+    );
+    let g = load_from(text.as_bytes(), 128, &ReadOptions { skip_unknown: true }).unwrap();
+    assert_eq!(g.summary.skipped, 3);
+    assert_eq!(g.summary.comments, 1);
+    assert_eq!(g.summary.lines, 6);
+    assert_eq!(g.edges.len(), 1);
+    assert_eq!(g.ids, vec![0, 1]);
+}
+
+#[test]
+fn tiny_reads_and_buffers_give_the_same_graph() {
+    let a = load(SMALL_3D);
+    let longest = SMALL_3D.lines().map(str::len).max().unwrap();
+    for chunk in [1, 2, 3, 7, 64, 4096] {
+        for cap in [longest, longest + 1, 300, 4096] {
+            let b = load_from(
+                Chunked {
+                    data: SMALL_3D.as_bytes(),
+                    chunk,
+                },
+                cap,
+                &ReadOptions::default(),
+            )
+            .unwrap();
+            assert_eq!(a.edges, b.edges, "chunk {chunk} cap {cap}");
+            assert_eq!(a.poses, b.poses);
+        }
+    }
+    // One byte short of the longest line (line 4): rejected with that line number.
+    let err = load_from(SMALL_3D.as_bytes(), longest - 1, &ReadOptions::default()).unwrap_err();
+    assert_eq!(
+        err,
+        ParseError {
+            line: 4,
+            kind: ParseErrorKind::LineTooLong {
+                capacity: longest - 1
+            }
+        }
+    );
+}
+
+#[test]
+fn line_exactly_filling_the_buffer_is_accepted() {
+    let line = "EDGE_SE2 0 1 1 0 0 1 0 0 1 0 1";
+    for text in [line.to_string(), format!("{line}\n"), format!("{line}\n\n")] {
+        let g = load_from(text.as_bytes(), line.len(), &ReadOptions::default()).unwrap();
+        assert_eq!(g.edges.len(), 1);
+    }
+    let crlf = format!("{line}\r\n");
+    let err = load_from(crlf.as_bytes(), line.len(), &ReadOptions::default()).unwrap_err();
+    assert_eq!(err.line, 1);
+    assert_eq!(
+        err.kind,
+        ParseErrorKind::LineTooLong {
+            capacity: line.len()
+        }
+    );
+}
+
+fn write_graph(text: &str, edges: bool) -> String {
+    let cap = 64;
+    let mut e = vec![ZERO_EDGE; cap];
+    let mut ids = vec![0u64; cap];
+    let mut poses = vec![None; cap];
+    let mut table = vec![0u32; id_table_len(cap)];
+    let mut buf = [0u8; DEFAULT_LINE_CAPACITY];
+    let mut storage = GraphStorage::new(&mut e, &mut ids, &mut poses, &mut table).unwrap();
+    read_g2o(
+        text.as_bytes(),
+        &mut buf,
+        &mut storage,
+        &ReadOptions::default(),
+    )
+    .unwrap();
+    let g = storage.finish().unwrap();
+    let mut sink = Sink::default();
+    write_g2o(&mut sink, &g, None, edges).unwrap();
+    String::from_utf8(sink.0).unwrap()
+}
+
+fn assert_same_graph(a: &Loaded, b: &Loaded) {
+    assert_eq!(a.d, b.d);
+    assert_eq!(a.ids, b.ids);
+    assert_eq!(a.edges.len(), b.edges.len());
+    for (x, y) in a.edges.iter().zip(&b.edges) {
+        assert_eq!((x.i, x.j), (y.i, y.j));
+        assert_eq!(x.t, y.t, "translations are printed to round-trip exactly");
+        assert_close(&x.r, &y.r, 1e-15);
+        assert!(rel(x.kappa, y.kappa) < 4.0 * f64::EPSILON, "{x:?} {y:?}");
+        assert!(rel(x.tau, y.tau) < 4.0 * f64::EPSILON, "{x:?} {y:?}");
+    }
+    for (p, q) in a.poses.iter().zip(&b.poses) {
+        match (p, q) {
+            (Some(p), Some(q)) => {
+                assert_eq!(p.t, q.t);
+                assert_close(&p.r, &q.r, 1e-15);
+            }
+            (None, None) => {}
+            _ => panic!("initial guesses differ: {p:?} vs {q:?}"),
+        }
+    }
+}
+
+#[test]
+fn round_trip_2d() {
+    let a = load(SMALL_2D);
+    let text = write_graph(SMALL_2D, true);
+    assert_eq!(text.lines().count(), 5);
+    let lines: Vec<Vec<&str>> = text.lines().map(|l| l.split(' ').collect()).collect();
+    assert_eq!(lines[0], ["VERTEX_SE2", "10", "0", "0", "0"]);
+    assert_eq!(lines[1][..4], ["VERTEX_SE2", "20", "1.5", "-0.25"]);
+    // theta comes back through atan2(sin, cos): equal to within an ulp or two, not bit for bit.
+    assert!((lines[1][4].parse::<f64>().unwrap() - 0.3).abs() < 1e-15);
+    assert_eq!(lines[3][..5], ["EDGE_SE2", "20", "30", "0.1", "0.002"]);
+    // Written weights are exact isotropic blocks.
+    assert_eq!(lines[3][6..], ["10", "0", "0", "10", "0", "100"]);
+    assert_eq!(lines[4][6..], ["50", "0", "0", "50", "0", "25"]);
+    let b = load(&text);
+    assert_same_graph(&a, &b);
+    // A second round trip changes nothing beyond rounding either.
+    let c = load(&write_graph(&text, true));
+    assert_same_graph(&a, &c);
+}
+
+#[test]
+fn round_trip_3d() {
+    let a = load(SMALL_3D);
+    let text = write_graph(SMALL_3D, true);
+    assert_eq!(text.lines().count(), 5);
+    let b = load(&text);
+    assert_same_graph(&a, &b);
+    let without_edges = write_graph(SMALL_3D, false);
+    assert_eq!(without_edges.lines().count(), 2);
+    assert!(without_edges.starts_with("VERTEX_SE3:QUAT 5 0 0 0 0 0 0 1\n"));
+}
+
+#[test]
+fn writer_formats_extreme_numbers_compactly_and_exactly() {
+    let mut sink = Sink::default();
+    let pose = Pose {
+        r: Pose::IDENTITY.r,
+        t: [1e-300, -6.02214076e23, 0.1],
+    };
+    write_vertex(&mut sink, 3, 42, &pose).unwrap();
+    let text = String::from_utf8(sink.0).unwrap();
+    assert_eq!(
+        text,
+        "VERTEX_SE3:QUAT 42 1e-300 -6.02214076e23 0.1 0 0 0 1\n"
+    );
+    let mut sink = Sink::default();
+    let e = Edge {
+        i: 0,
+        j: 1,
+        r: quaternion_to_rotation([0.0, 0.0, 1.0, 0.0]).unwrap(),
+        t: [f64::MAX, f64::MIN_POSITIVE, -5e-324],
+        kappa: 1.5,
+        tau: 1e20,
+    };
+    write_edge(&mut sink, 3, 3, 4, &e).unwrap();
+    let text = String::from_utf8(sink.0).unwrap();
+    let fields: Vec<&str> = text.split_whitespace().collect();
+    assert_eq!(fields.len(), 31);
+    assert_eq!(fields[3].parse::<f64>().unwrap(), f64::MAX);
+    assert_eq!(fields[4].parse::<f64>().unwrap(), f64::MIN_POSITIVE);
+    assert_eq!(fields[5].parse::<f64>().unwrap(), -5e-324);
+    assert_eq!(fields[6..10], ["0", "0", "1", "0"]);
+    assert_eq!(fields[10], "1e20");
+    assert_eq!(fields[25], "3");
+    assert_eq!(
+        write_vertex(&mut Sink::default(), 4, 0, &pose),
+        Err(WriteError::Dimension { found: 4 })
+    );
+    assert_eq!(
+        write_vertex(&mut Stuck, 2, 0, &pose),
+        Err(WriteError::WriteZero)
+    );
+}
+
+#[test]
+fn quaternion_round_trip_covers_every_shepperd_branch() {
+    let qs = [
+        [0.0, 0.0, 0.0, 1.0],
+        [1.0, 0.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0, 0.0],
+        [0.0, 0.0, 1.0, 0.0],
+        [0.1, 0.2, 0.3, 0.9],
+        [0.9, -0.2, 0.3, 0.1],
+        [-0.2, 0.9, 0.3, -0.1],
+        [0.3, 0.2, -0.9, 0.1],
+        [0.5, 0.5, 0.5, 0.5],
+    ];
+    for q in qs {
+        let r = quaternion_to_rotation(q).unwrap();
+        let back = rotation_to_quaternion(&r);
+        let n = q.iter().map(|c| c * c).sum::<f64>().sqrt();
+        // q and -q are the same rotation; the writer picks qw >= 0.
+        let s = if q[3] < 0.0 { -1.0 / n } else { 1.0 / n };
+        let want = q.map(|c| c * s);
+        assert_close(&back, &want, 1e-15);
+    }
+    assert_eq!(quaternion_to_rotation([0.0; 4]), None);
+    assert_eq!(quaternion_to_rotation([0.0, f64::NAN, 0.0, 1.0]), None);
+    // Huge and tiny quaternions normalise without overflow or underflow.
+    let big = quaternion_to_rotation([0.0, 0.0, 1e300, 1e300]).unwrap();
+    let small = quaternion_to_rotation([0.0, 0.0, 1e-310, 1e-310]).unwrap();
+    assert_close(&big, &small, 0.0);
+    assert_close(&big[..2], &[0.0, 1.0], 1e-15);
+}
