@@ -15,7 +15,7 @@ CARGO=/usr/bin/cargo
 # build-std is unstable; this must be a real environment variable (cargo's [env] does not reach cargo).
 export RUSTC_BOOTSTRAP=1
 
-for f in "$RUSTC" "$CARGO" /usr/bin/rust-lld /usr/lib/rustlib/src/rust/library/core/Cargo.toml \
+for f in "$RUSTC" "$CARGO" /usr/bin/cargo-clippy /usr/bin/rust-lld /usr/lib/rustlib/src/rust/library/core/Cargo.toml \
     "$(command -v qemu-system-arm || echo qemu-system-arm)" \
     "$(command -v arm-none-eabi-nm || echo arm-none-eabi-nm)"; do
     if [[ ! -e "$f" ]]; then
@@ -32,8 +32,9 @@ if command -v rustup >/dev/null; then
     cargo +stable fmt -- --check
 fi
 
-# The optional defmt support of the core must build for the target too.
-"$CARGO" build --release --features defmt
+# Lint the firmware with Debian's clippy (rust-web-clippy); with the core's optional defmt support on,
+# which so is checked to compile for the target too.
+"$CARGO" clippy --release --features defmt -- -D warnings
 "$CARGO" build --release
 
 # With -C target-cpu=cortex-m7, f64 arithmetic must use the FPU: no soft-float double routines.

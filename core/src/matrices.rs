@@ -429,7 +429,12 @@ impl<'a> Factor<'a> {
         let values = arena.f64s(pattern.nnz())?;
         let symbolic = SymbolicCholesky::analyze(pattern.with_values(&*values), arena)?;
         let numeric = NumericCholesky::new(&symbolic, arena)?;
-        let work = arena.f64s(crate::sparse::solve_req(pattern.dim, max_rhs).f64s)?;
+        // At least two vectors: the rounding bound needs them between factorizations.
+        let work = arena.f64s(
+            crate::sparse::solve_req(pattern.dim, max_rhs)
+                .f64s
+                .max(2 * pattern.dim),
+        )?;
         Ok(Factor {
             pattern,
             values,
@@ -449,11 +454,6 @@ impl<'a> Factor<'a> {
         }
     }
 
-    /// The solve scratch (at least `dim` entries), for callers that need a vector between solves.
-    pub fn work_mut(&mut self) -> &mut [f64] {
-        self.work
-    }
-
     /// Rounding bound of the last successful factorization (see [`crate::certificate::rounding_floor`]).
     pub fn backward_error_bound(&mut self) -> f64 {
         let lp = self.symbolic.l_col_ptr();
@@ -461,15 +461,15 @@ impl<'a> Factor<'a> {
         let lx = self.numeric.l_values();
         let dv = self.numeric.d();
         let n = dv.len();
-        let arr = &mut self.work[..n];
-        // Longest row of L (the inner products forming each entry have at most that many terms).
-        arr.fill(0.0);
+        // Componentwise |dA_ij| <= gamma_{k_ij} (|L||D||L^T|)_ij with k_ij <= (entries of row i of L) + 1,
+        // so row i of dA sums to at most gamma_{c_i + 1} (|L||D||L^T| 1)_i: a per-row gamma.
+        let (rows, rest) = self.work.split_at_mut(n);
+        let arr = &mut rest[..n];
+        rows.fill(0.0);
         for &i in li.iter().take(lx.len()) {
-            arr[i as usize] += 1.0;
+            rows[i as usize] += 1.0;
         }
-        let c = arr.iter().fold(0.0f64, |a, &b| a.max(b)) + 2.0;
         let u = f64::EPSILON * 0.5;
-        let gamma = c * u / (1.0 - c * u);
         // s = |L^T| 1 (unit diagonal included), t = |D| s, then |L| t computed in place in
         // decreasing column order (column k only updates rows below k, so t_k is intact when read).
         arr.fill(1.0);
@@ -489,8 +489,13 @@ impl<'a> Factor<'a> {
                 arr[li[p] as usize] += libm::fabs(lx[p]) * tk;
             }
         }
-        let worst = arr.iter().fold(0.0f64, |a, &b| a.max(b));
-        2.0 * gamma * worst
+        let mut worst: f64 = 0.0;
+        for i in 0..n {
+            let c = rows[i] + 2.0;
+            let gamma = c * u / (1.0 - c * u);
+            worst = worst.max(gamma * arr[i]);
+        }
+        2.0 * worst
     }
 
     /// Numeric factorization of the current `values`.

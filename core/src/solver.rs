@@ -95,9 +95,13 @@ impl Default for Options {
 pub enum Status {
     /// The estimate is proven globally optimal (within `gap_tol`).
     GloballyOptimal,
-    /// The relaxation is solved (valid lower bound) but the rounded estimate is not within the gap
-    /// tolerance of it: the relaxation is not exact here (or not resolved tightly enough).
+    /// The relaxation is solved (valid lower bound) but rounding leaves a real gap: the rounded
+    /// cost exceeds the SDP value F(Y) by more than the gap tolerance (the relaxation is not exact).
     RelaxationNotExact,
+    /// The relaxation is solved and rounding attains the SDP value, but the provable bound is looser
+    /// than the gap tolerance (the floating-point floor of the factorization, or the budget, did not
+    /// allow a small enough shift). Cost and lower bound are both true; optimality is not proven.
+    GapAboveTolerance,
     /// The certificate failed at the largest allowed rank.
     MaxRankReached,
     /// A work limit ran out first.
@@ -374,8 +378,10 @@ fn solve_connected_into(
     )?;
     let r = stair.r;
     let shape = Shape { r, d, n };
+    let dn = (d * n) as f64;
     // Bound and rounding, polished while the bound is loose and budget remains.
     let mut polish = 0usize;
+    let mut last_eta = f64::INFINITY;
     let (
         mut cost,
         mut sdp_value,
@@ -411,10 +417,17 @@ fn solve_connected_into(
         // Polishing only helps when the rounding matches the SDP value (exact case) but the shift
         // needed for the bound is not yet provable; a real rounding gap does not close.
         let rounding_gap = (cost - sdp_value) / libm::fabs(cost).max(1e-300);
+        // Nor does it help when the factorization's rounding floor alone exceeds the gap budget.
+        let floor_bound = rounding_floor * dn >= 0.9 * opts.gap_tol * libm::fabs(cost);
+        // And a round that did not halve the provable shift will not be helped by another.
+        let stalled = proven_eta > 0.5 * last_eta;
+        last_eta = proven_eta;
         if !verified
             || rel <= opts.gap_tol
             || polish >= opts.polish_rounds
             || rounding_gap > opts.gap_tol
+            || floor_bound
+            || stalled
         {
             break;
         }
@@ -426,9 +439,9 @@ fn solve_connected_into(
             .grad_tol
             .min(scale * 1e-7 * libm::pow(1e-2, polish as f64 - 1.0));
         tight.precon_grad_tol = 0.0;
-        tight.rel_decrease_tol = 0.0;
+        tight.rel_decrease_tol = 1e-14; // stop once progress is at roundoff level
         tight.step_tol = 0.0;
-        tight.max_iterations = 50;
+        tight.max_iterations = 10;
         let before = counters;
         rtr(
             &mut problem,
@@ -453,7 +466,10 @@ fn solve_connected_into(
         Status::GloballyOptimal
     } else {
         match stair.end {
-            StairEnd::Verified => Status::RelaxationNotExact,
+            StairEnd::Verified if (cost - sdp_value) > opts.gap_tol * libm::fabs(cost) => {
+                Status::RelaxationNotExact
+            }
+            StairEnd::Verified => Status::GapAboveTolerance,
             StairEnd::MaxRank => Status::MaxRankReached,
             StairEnd::Budget => Status::BudgetExhausted,
             StairEnd::EigenSolver => Status::EigenSolverFailed,
@@ -533,8 +549,10 @@ fn best_bound(
             }
         };
     if verified {
-        // The gap tolerance asks for eta * d n <= gap_tol |cost| / 2 (the other half is rounding).
-        let target = (0.5 * opts.gap_tol * libm::fabs(cost) / dn).min(opts.eta);
+        // The gap tolerance asks for eta * d n + (cost - F(Y)) <= gap_tol |cost|; leave 10% of it
+        // for the rounding gap cost - F(Y), which is at roundoff level when the relaxation is exact.
+        let room = 0.9 * opts.gap_tol * libm::fabs(cost) - (cost - sdp_value).max(0.0);
+        let target = (room.max(0.0) / dn).min(opts.eta);
         let mut hi = opts.eta; // proven
         proven = try_eta(hi, ctx)?;
         if proven.is_some() && target < hi {
@@ -694,7 +712,8 @@ fn combine(a: Report, b: Report) -> Report {
     let certified = a.certified && b.certified;
     let worst = |s: Status| match s {
         Status::GloballyOptimal => 0,
-        Status::RelaxationNotExact => 1,
+        Status::GapAboveTolerance => 1,
+        Status::RelaxationNotExact => 2,
         Status::MaxRankReached => 2,
         Status::EigenSolverFailed => 3,
         Status::BudgetExhausted => 4,

@@ -1,11 +1,22 @@
+//! Developer smoke run: solve one g2o file with default options and print the report.
+//! `POLISH=k` overrides the polish rounds.
 use sesync_core::solver::{solve, Options};
 use sesync_core::{Arena, Pose};
 use sesync_std::{read_graph, ReadOptions};
 use std::time::Instant;
 
 fn main() {
-    let path = std::env::args().nth(1).expect("file");
-    let g = read_graph(&path, &ReadOptions::default()).expect("read");
+    let Some(path) = std::env::args().nth(1) else {
+        eprintln!("usage: smoke FILE.g2o");
+        std::process::exit(2);
+    };
+    let g = match read_graph(&path, &ReadOptions::default()) {
+        Ok(g) => g,
+        Err(e) => {
+            eprintln!("{e}");
+            std::process::exit(2);
+        }
+    };
     let graph = g.graph();
     let mut f = vec![0.0f64; 40_000_000];
     let mut i = vec![0u32; 20_000_000];
@@ -13,16 +24,13 @@ fn main() {
     let mut poses = vec![Pose::IDENTITY; graph.n()];
     let mut edges = vec![graph.edges()[0]; graph.m()];
     let mut reps = vec![];
+    let mut o = Options::default();
+    if let Some(p) = std::env::var("POLISH").ok().and_then(|p| p.parse().ok()) {
+        o.polish_rounds = p;
+    }
     let t = Instant::now();
-    let r = solve(
-        &graph,
-        &Options::default(),
-        &mut arena,
-        &mut edges,
-        &mut poses,
-        &mut reps,
-    );
-    println!("{:?}", r);
+    let r = solve(&graph, &o, &mut arena, &mut edges, &mut poses, &mut reps);
+    println!("{r:?}");
     println!(
         "time {:.3}s high water {:?}",
         t.elapsed().as_secs_f64(),

@@ -488,8 +488,10 @@ mod tests {
             for c in 0..d * n {
                 assert!(v.column(c).sum().abs() < 1e-12 * scale);
             }
-            // The connection Laplacian annihilates the ground truth in the noise-free case.
-            let _ = reduced_incidence(n, e);
+            // The reduced incidence matrix is the incidence matrix without its last row.
+            let ar = reduced_incidence(n, e);
+            assert_eq!(ar.nrows(), n - 1);
+            assert_eq!(ar, a.rows(0, n - 1).into_owned());
         }
     }
 

@@ -9,9 +9,11 @@
 //! Clarabel's cone dual W = Q - Lambda (scaled back) gives the multipliers Lambda of Problem 6.
 //!
 //! Beyond the solver's own residuals, [`SdpSolution`] carries a certified bracket for p*_SDP:
-//! `lower_bound` = tr(Lambda) + dn min(0, lambda_min(Q - Lambda)) holds for every feasible Z
-//! (tr(Q Z) = tr(Lambda) + tr((Q - Lambda) Z) and tr Z = dn), and `upper_bound` is tr(Q R^T R) of the
-//! rounded rotations (a feasible point of (32), so also an upper bound for Problem 4).
+//! tr(Lambda) + dn min(0, lambda_min(Q - Lambda)) is a lower bound for every symmetric block-diagonal
+//! Lambda (tr(Q Z) = tr(Lambda) + tr((Q - Lambda) Z) and tr Z = dn for feasible Z); `lower_bound` is
+//! the larger of its values at the solver's Lambda and at SymBlockDiag(Q R^T R) of the rounded
+//! rotations R, and `upper_bound` is tr(Q R^T R) (R^T R is feasible for (32), and R for Problem 4).
+//! The rounded rotations are polished by block coordinate descent first.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -31,17 +33,17 @@ pub struct SdpOptions {
     pub max_iter: u32,
     /// Print Clarabel's log.
     pub verbose: bool,
-    /// Block-coordinate-descent sweeps polishing the rounded rotations (0: none).
+    /// At most this many block-coordinate-descent sweeps polish the rounded rotations (0: none).
     pub refine_sweeps: usize,
 }
 
 impl Default for SdpOptions {
     fn default() -> Self {
         SdpOptions {
-            tol: 1e-10,
+            tol: 1e-12,
             max_iter: 400,
             verbose: false,
-            refine_sweeps: 2000,
+            refine_sweeps: 20_000,
         }
     }
 }
@@ -67,8 +69,15 @@ pub struct SdpSolution {
     pub dual_slack_min_eig: f64,
     /// lambda_min(Z) (>= -eps when Z is primal feasible).
     pub z_min_eig: f64,
-    /// Certified lower bound on p*_SDP: tr(Lambda) + dn min(0, dual_slack_min_eig).
+    /// Certified lower bound on p*_SDP: the larger of tr(Lambda) + dn min(0, dual_slack_min_eig) and
+    /// [`lower_bound_from_rotations`] at `rounded`.
     pub lower_bound: f64,
+    /// The solver's own bound: tr(Lambda) + dn min(0, dual_slack_min_eig).
+    pub lower_bound_solver: f64,
+    /// [`lower_bound_from_rotations`] at `rounded` (the SE-Sync certificate's bound).
+    pub lower_bound_rounded: f64,
+    /// Block-coordinate-descent sweeps spent polishing `rounded`.
+    pub refine_sweeps: usize,
     /// Rotations rounded from Z (Section 5.2), polished by block coordinate descent.
     pub rounded: Vec<[f64; 9]>,
     /// tr(Q R^T R) at `rounded`: an upper bound on p*_SDP and on p*_MLE.
@@ -209,17 +218,17 @@ pub fn solve_sdp(d: usize, q: &DMatrix<f64>, opts: &SdpOptions) -> SdpSolution {
     let slack = dense::symmetrize(&q - &lambda);
     let dual_slack_min_eig = dense::eigenvalues(&slack)[0];
     let dual_value = lambda.trace();
-    let lower_bound = dual_value + nd as f64 * dual_slack_min_eig.min(0.0);
+    let lower_bound_solver = dual_value + nd as f64 * dual_slack_min_eig.min(0.0);
     let value = dense::trace_product(&q, &z);
     let mut z_eigenvalues = dense::eigenvalues(&z);
     let z_min_eig = z_eigenvalues[0];
     z_eigenvalues.reverse();
 
-    let mut rounded = round_solution(d, &z);
-    if opts.refine_sweeps > 0 {
-        rounded = refine_rotations(d, &q, &rounded, opts.refine_sweeps);
-    }
+    let (rounded, refine_sweeps) =
+        refine_rotations_counted(d, &q, &round_solution(d, &z), opts.refine_sweeps);
     let upper_bound = dense::objective_rotations(&q, d, &rounded);
+    let lower_bound_rounded = lower_bound_from_rotations(d, &q, &rounded);
+    let lower_bound = lower_bound_solver.max(lower_bound_rounded);
     SdpSolution {
         d,
         status: sol.status,
@@ -231,6 +240,9 @@ pub fn solve_sdp(d: usize, q: &DMatrix<f64>, opts: &SdpOptions) -> SdpSolution {
         dual_slack_min_eig,
         z_min_eig,
         lower_bound,
+        lower_bound_solver,
+        lower_bound_rounded,
+        refine_sweeps,
         rounded,
         upper_bound,
         z_eigenvalues,
@@ -299,17 +311,30 @@ pub fn round_block_row(d: usize, y: &DMatrix<f64>) -> Vec<[f64; 9]> {
 }
 
 /// Block coordinate descent for min tr(Q R^T R) over SO(d)^n: R_i <- Proj_SO(d)(-sum_{j != i}
-/// R_j Q_ji), which never increases the objective; `sweeps` passes over i = 0..n.
+/// R_j Q_ji), which never increases the objective. Stops after `max_sweeps` passes over i = 0..n, or
+/// once a whole pass moves no block by more than 1e-15 (max-entry norm).
 pub fn refine_rotations(
     d: usize,
     q: &DMatrix<f64>,
     rotations: &[[f64; 9]],
-    sweeps: usize,
+    max_sweeps: usize,
 ) -> Vec<[f64; 9]> {
+    refine_rotations_counted(d, q, rotations, max_sweeps).0
+}
+
+/// [`refine_rotations`], also returning the number of sweeps made.
+pub fn refine_rotations_counted(
+    d: usize,
+    q: &DMatrix<f64>,
+    rotations: &[[f64; 9]],
+    max_sweeps: usize,
+) -> (Vec<[f64; 9]>, usize) {
     let n = rotations.len();
     let mut r = dense::rotation_block_row(d, rotations);
-    let mut best = dense::objective_y(q, &r);
-    for _ in 0..sweeps {
+    let mut sweeps = 0;
+    while sweeps < max_sweeps {
+        sweeps += 1;
+        let mut moved: f64 = 0.0;
         for i in 0..n {
             let mut g = DMatrix::<f64>::zeros(d, d);
             for j in 0..n {
@@ -318,16 +343,29 @@ pub fn refine_rotations(
                 }
             }
             let ri = dense::project_to_so(&(-g));
+            moved = moved.max((&ri - r.view((0, d * i), (d, d))).amax());
             r.view_mut((0, d * i), (d, d)).copy_from(&ri);
         }
-        let f = dense::objective_y(q, &r);
-        let done = best - f <= 1e-16 * best.abs();
-        best = best.min(f);
-        if done {
+        if moved <= 1e-15 {
             break;
         }
     }
-    dense::block_row_rotations(d, &r)
+    (dense::block_row_rotations(d, &r), sweeps)
+}
+
+/// The lower bound on p*_SDP given by any symmetric block-diagonal Lambda:
+/// tr(Lambda) + dn min(0, lambda_min(Q - Lambda)).
+pub fn lower_bound_from_lambda(q: &DMatrix<f64>, lambda: &DMatrix<f64>) -> f64 {
+    let ev = dense::eigenvalues(&dense::symmetrize(q - lambda));
+    lambda.trace() + q.nrows() as f64 * ev[0].min(0.0)
+}
+
+/// The lower bound on p*_SDP from the multipliers (106) of rotations R:
+/// Lambda = SymBlockDiag(Q R^T R) in [`lower_bound_from_lambda`] (tight when R is optimal and the
+/// relaxation exact: the SE-Sync certificate).
+pub fn lower_bound_from_rotations(d: usize, q: &DMatrix<f64>, rotations: &[[f64; 9]]) -> f64 {
+    let y = dense::rotation_block_row(d, rotations);
+    lower_bound_from_lambda(q, &dense::lambda_of(d, q, &y))
 }
 
 #[cfg(test)]
@@ -369,7 +407,7 @@ mod tests {
             assert!(s.solved(), "{:?}", s.status);
             assert_eq!(s.rank(1e-6), d, "{:?}", &s.z_eigenvalues[..d + 2]);
             assert!(s.lower_bound <= s.upper_bound * (1.0 + 1e-12));
-            assert!(s.relative_bracket() < 1e-7, "{}", s.relative_bracket());
+            assert!(s.relative_bracket() < 1e-10, "{}", s.relative_bracket());
             // The rounded solution is globally optimal for Problem 1 via optimal translations.
             let t = dense::optimal_translations(d, g.n, &g.edges, &s.rounded);
             let f = dense::objective_11(d, &g.edges, &dense::poses(&s.rounded, &t));

@@ -20,24 +20,25 @@ fn sdp_accuracy_on_15_pose_3d_problems() {
         let s = solve_sdp(3, &q, &SdpOptions::default());
         let secs = t0.elapsed().as_secs_f64();
         let ev = &s.z_eigenvalues;
+        let rel = |x: f64| (x - s.upper_bound).abs() / s.upper_bound;
         println!(
-            "seed {seed}: {:?} in {} it ({secs:.2} s); p = {:.15e}, dual = {:.15e}, lb = {:.15e}, \
-             ub = {:.15e}; rel bracket {:.2e}, |p - ub|/ub {:.2e}, |dual - ub|/ub {:.2e}, \
-             min eig(Q - L) {:.2e}, min eig Z {:.2e}, eig Z[2..5] = {:.3e} {:.3e} {:.3e}",
+            "seed {seed}: {:?} in {} iterations ({secs:.1} s): p*_SDP in [{:.15e}, {:.15e}] \
+             (certified relative bracket {:.1e}); solver alone: primal tr(QZ) off by {:.1e}, \
+             dual tr(Lambda) off by {:.1e} (relative); lambda_min(Q - Lambda) = {:.1e}, \
+             lambda_min(Z) = {:.1e}, eig(Z)[2..5] = {:.3e} {:.1e} {:.1e}; {} BCD sweeps",
             s.status,
             s.iterations,
-            s.value,
-            s.dual_value,
             s.lower_bound,
             s.upper_bound,
             s.relative_bracket(),
-            (s.value - s.upper_bound).abs() / s.upper_bound,
-            (s.dual_value - s.upper_bound).abs() / s.upper_bound,
+            rel(s.value),
+            rel(s.dual_value),
             s.dual_slack_min_eig,
             s.z_min_eig,
             ev[2],
             ev[3],
             ev[4],
+            s.refine_sweeps,
         );
         assert!(s.solved());
         assert_eq!(s.rank(1e-6), 3);
@@ -45,7 +46,7 @@ fn sdp_accuracy_on_15_pose_3d_problems() {
         worst = worst.max(s.relative_bracket());
     }
     println!("worst certified relative bracket: {worst:.2e}");
-    assert!(worst < 1e-7, "{worst}");
+    assert!(worst < 1e-10, "{worst}");
 }
 
 /// The cube of Section 6.1 (s = 2 in 3D, s = 3 in 2D) at the paper's noise: the two dense Q~
@@ -64,7 +65,7 @@ fn cube_relaxation_is_exact_at_paper_noise() {
             let s = solve_sdp(d, &q1, &SdpOptions::default());
             assert!(s.solved(), "{:?}", s.status);
             assert_eq!(s.rank(1e-6), d);
-            assert!(s.relative_bracket() < 1e-7, "{}", s.relative_bracket());
+            assert!(s.relative_bracket() < 1e-10, "{}", s.relative_bracket());
             // The certificate of the rounded solution: C = Q - SymBlockDiag(Q R^T R) is PSD.
             let r = dense::rotation_block_row(d, &s.rounded);
             let cmat = dense::certificate_matrix(d, &q1, &r);
@@ -117,17 +118,4 @@ fn bounds_hold_at_high_noise() {
             s.upper_bound
         );
     }
-}
-
-#[test]
-#[ignore]
-fn tmp_verbose() {
-    let mut spec = Spec::new(3, 15, 15, 16.67, 75.0, 0);
-    spec.translation_scale = 3.0;
-    let g = generate(&spec);
-    let q = dense::q_tilde(3, g.n, &g.edges);
-    let mut o = SdpOptions::default();
-    o.verbose = true;
-    let s = solve_sdp(3, &q, &o);
-    println!("{} {} {}", s.value, s.dual_value, s.upper_bound);
 }
