@@ -16,7 +16,9 @@ use crate::rounding::round_solution;
 use crate::sparse::SparseError;
 use crate::staircase::{evaluate, riemannian_staircase, StairCtx, StairEnd, StairOptions};
 use crate::stiefel::{lift, random_point, Rng, Shape};
-use crate::trust_region::{rtr, Counters, OptError, Problem, RtrOptions, RtrScratch, WorkLimits};
+use crate::trust_region::{
+    rtr, Clock, Counters, NoClock, OptError, Problem, RtrOptions, RtrScratch, WorkLimits,
+};
 use crate::workspace::{Arena, OutOfMemory};
 
 /// Starting point of the staircase.
@@ -110,6 +112,20 @@ pub enum Status {
     EigenSolverFailed,
 }
 
+/// Microseconds per phase, from the caller's [`Clock`] (all zero with [`NoClock`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Timings {
+    /// Data matrices, symbolic and numeric factorizations, initialization, preconditioner.
+    pub init_us: u64,
+    /// Staircase optimization (trust region and saddle escapes), without verification.
+    pub optimize_us: u64,
+    /// Certificate factorizations and eigen-solves.
+    pub verify_us: u64,
+    /// Rounding, translation recovery and the rounded cost.
+    pub round_us: u64,
+}
+
 /// Result of one connected component (or a whole connected graph).
 #[derive(Clone, Copy, Debug)]
 pub struct Report {
@@ -143,6 +159,8 @@ pub struct Report {
     pub counters: Counters,
     /// Factor sizes (translational, rotational, certificate).
     pub factors: [FactorSizes; 3],
+    /// Time per phase.
+    pub timings: Timings,
 }
 
 /// Errors that prevent producing an estimate at all.
@@ -278,7 +296,9 @@ fn solve_connected_into(
     arena: &mut Arena<'_>,
     poses: &mut [Pose],
     map: Option<&[u32]>,
+    clock: &mut dyn Clock,
 ) -> Result<Report, SolveError> {
+    let t_start = clock.micros();
     let (d, n, edges) = (graph.d(), graph.n(), graph.edges());
     opts.validate(d)?;
     let needed = match map {
@@ -357,6 +377,7 @@ fn solve_connected_into(
         kind: opts.preconditioner,
         jacobi,
     };
+    let t_init = clock.micros();
     let mut ctx = StairCtx {
         cert: &mut cert,
         rtr: &mut rtr_s,
@@ -364,6 +385,8 @@ fn solve_connected_into(
         yq,
         lambda,
         y2,
+        clock,
+        verify_us: 0,
     };
     let stair = riemannian_staircase(
         &mut problem,
@@ -376,6 +399,13 @@ fn solve_connected_into(
         &mut counters,
         &mut ctx,
     )?;
+    let t_stair = ctx.clock.micros();
+    let mut timings = Timings {
+        init_us: t_init.saturating_sub(t_start),
+        optimize_us: t_stair.saturating_sub(t_init).saturating_sub(ctx.verify_us),
+        verify_us: ctx.verify_us,
+        round_us: 0,
+    };
     let r = stair.r;
     let shape = Shape { r, d, n };
     let dn = (d * n) as f64;
@@ -392,6 +422,7 @@ fn solve_connected_into(
     );
     loop {
         sdp_value = evaluate(&mut problem, y, shape, &mut ctx, &mut counters)?;
+        let t0 = ctx.clock.micros();
         let spectrum = round_solution(&y[..shape.len()], shape, rot).map_err(OptError::Dense)?;
         solution_rank = spectrum.rank(1e-6);
         problem
@@ -399,7 +430,9 @@ fn solve_connected_into(
             .recover_translations(rot, trans)
             .map_err(SolveError::Sparse)?;
         cost = rounded_cost(&mut problem, rot, d, n, ctx.y2)?;
-        let (lb, pe, fl) = best_bound(
+        let t1 = ctx.clock.micros();
+        timings.round_us += t1.saturating_sub(t0);
+        let bound = best_bound(
             &mut ctx,
             edges,
             d,
@@ -408,7 +441,9 @@ fn solve_connected_into(
             cost,
             opts,
             stair.end == StairEnd::Verified,
-        )?;
+        );
+        timings.verify_us += ctx.clock.micros().saturating_sub(t1);
+        let (lb, pe, fl) = bound?;
         lower_bound = lb;
         proven_eta = pe;
         rounding_floor = fl;
@@ -501,6 +536,7 @@ fn solve_connected_into(
         solution_rank,
         counters,
         factors,
+        timings,
     })
 }
 
@@ -604,6 +640,27 @@ pub fn solve(
     poses: &mut [Pose],
     component_reports: &mut [Report],
 ) -> Result<(Report, usize), SolveError> {
+    solve_timed(
+        graph,
+        opts,
+        arena,
+        edge_scratch,
+        poses,
+        component_reports,
+        &mut NoClock,
+    )
+}
+
+/// [`solve`] with a clock for phase timings.
+pub fn solve_timed(
+    graph: &Graph<'_>,
+    opts: &Options,
+    arena: &mut Arena<'_>,
+    edge_scratch: &mut [Edge],
+    poses: &mut [Pose],
+    component_reports: &mut [Report],
+    clock: &mut dyn Clock,
+) -> Result<(Report, usize), SolveError> {
     let n = graph.n();
     if poses.len() < n {
         return Err(SolveError::Output {
@@ -616,7 +673,7 @@ pub fn solve(
     let label = scope.idx(n)?;
     let count = connected_components(graph, parent, label).map_err(SolveError::Graph)?;
     let result = if count == 1 {
-        let rep = solve_connected(graph, opts, &mut scope, poses)?;
+        let rep = solve_connected_into(graph, opts, &mut scope, poses, None, clock)?;
         if let Some(slot) = component_reports.first_mut() {
             *slot = rep;
         }
@@ -648,6 +705,7 @@ fn solve_components(
     edge_scratch: &mut [Edge],
     poses: &mut [Pose],
     reports: &mut [Report],
+    clock: &mut dyn Clock,
 ) -> Result<(Report, usize), SolveError> {
     let (d, n) = (graph.d(), graph.n());
     let m = graph.m();
@@ -688,7 +746,7 @@ fn solve_components(
         }
         let sub = Graph::new(d, nc, &edge_scratch[..mc], &[], &[]).map_err(SolveError::Graph)?;
         let mut scope = arena.scope();
-        let rep = solve_connected_into(&sub, opts, &mut scope, poses, Some(&members[..nc]))?;
+        let rep = solve_connected_into(&sub, opts, &mut scope, poses, Some(&members[..nc]), clock)?;
         let peak = scope.high_water();
         arena.absorb(peak);
         if let Some(slot) = reports.get_mut(c as usize) {
@@ -730,6 +788,12 @@ fn combine(a: Report, b: Report) -> Report {
     counters.cg_iterations += b.counters.cg_iterations;
     counters.q_products += b.counters.q_products;
     counters.eig_iterations += b.counters.eig_iterations;
+    let timings = Timings {
+        init_us: a.timings.init_us + b.timings.init_us,
+        optimize_us: a.timings.optimize_us + b.timings.optimize_us,
+        verify_us: a.timings.verify_us + b.timings.verify_us,
+        round_us: a.timings.round_us + b.timings.round_us,
+    };
     Report {
         status,
         sdp_certified,
@@ -746,5 +810,6 @@ fn combine(a: Report, b: Report) -> Report {
         solution_rank: a.solution_rank.max(b.solution_rank),
         counters,
         factors: a.factors,
+        timings,
     }
 }

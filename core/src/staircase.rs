@@ -5,7 +5,8 @@ use crate::certificate::{min_eigenpair, test_shift, EigScratch, ShiftTest};
 use crate::matrices::Factor;
 use crate::stiefel::{inner, lift, project_tangent, retract, Shape};
 use crate::trust_region::{
-    lambda_blocks, rtr, Counters, OptError, Problem, RtrOptions, RtrScratch, RtrStop, WorkLimits,
+    lambda_blocks, rtr, Clock, Counters, OptError, Problem, RtrOptions, RtrScratch, RtrStop,
+    WorkLimits,
 };
 
 /// How the staircase ended.
@@ -37,6 +38,10 @@ pub struct StairCtx<'s, 'a> {
     pub lambda: &'s mut [f64],
     /// A second point buffer (r_max * dn) for lifting.
     pub y2: &'s mut [f64],
+    /// Time source.
+    pub clock: &'s mut dyn Clock,
+    /// Microseconds spent in verification (certificate factorizations and eigen-solves).
+    pub verify_us: u64,
 }
 
 /// Staircase settings.

@@ -108,6 +108,22 @@ impl WorkLimits {
     };
 }
 
+/// A monotone clock in microseconds (firmware: a cycle counter; host: `Instant`). Used for phase
+/// timings and the wall-time budget; the core never reads time any other way.
+pub trait Clock {
+    /// Microseconds since an arbitrary origin.
+    fn micros(&mut self) -> u64;
+}
+
+/// A clock that always reads 0: no timings, no time budget.
+pub struct NoClock;
+
+impl Clock for NoClock {
+    fn micros(&mut self) -> u64 {
+        0
+    }
+}
+
 /// Work done so far (monotone counters).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]

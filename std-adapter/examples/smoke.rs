@@ -28,6 +28,21 @@ fn main() {
     if let Some(p) = std::env::var("POLISH").ok().and_then(|p| p.parse().ok()) {
         o.polish_rounds = p;
     }
+    let mut pf = vec![0.0f64; 40_000_000];
+    let mut pi = vec![0u32; 20_000_000];
+    let mut scratch = Arena::new(&mut pf, &mut pi);
+    let plan = sesync_core::plan::Plan::compute(&graph, &o, &mut scratch, &mut edges);
+    if let Ok(p) = &plan {
+        println!(
+            "plan total {:?} bytes {} scratch used {:?} (bound {:?})",
+            p.total,
+            p.bytes(),
+            scratch.high_water(),
+            sesync_core::plan::Plan::scratch_req(graph.d(), graph.n(), graph.m())
+        );
+    } else {
+        println!("plan {plan:?}");
+    }
     let t = Instant::now();
     let r = solve(&graph, &o, &mut arena, &mut edges, &mut poses, &mut reps);
     println!("{r:?}");
@@ -37,3 +52,6 @@ fn main() {
         arena.high_water()
     );
 }
+
+#[allow(dead_code)]
+fn plan_check() {}
