@@ -286,7 +286,7 @@ pub fn solve_connected(
     arena: &mut Arena<'_>,
     poses: &mut [Pose],
 ) -> Result<Report, SolveError> {
-    solve_connected_into(graph, opts, arena, poses, None)
+    solve_connected_into(graph, opts, arena, poses, None, &mut NoClock)
 }
 
 /// As [`solve_connected`], writing pose k to `poses[map[k]]` when a map is given.
@@ -688,6 +688,7 @@ pub fn solve_timed(
             edge_scratch,
             poses,
             component_reports,
+            clock,
         )?
     };
     let peak = scope.high_water();
