@@ -174,7 +174,7 @@ pub fn min_eigenpair<P: Problem>(
     let mut residual = f64::INFINITY;
     let mut iterations = 0u64;
     let mut scale = libm::fabs(theta).max(1e-300);
-    while iterations < max_iterations {
+    while iterations < max_iterations && !problem.out_of_time() {
         // Residual r = S x - theta x, kept in w.
         for ((w, ax), x) in s.w.iter_mut().zip(s.ax.iter()).zip(s.x.iter()) {
             *w = ax - theta * x;

@@ -245,9 +245,19 @@ struct SeSync<'s, 'a, 'g> {
     precond: &'s mut Factor<'a>,
     kind: Preconditioner,
     jacobi: &'s [f64],
+    clock: &'s mut dyn Clock,
+    deadline_us: u64,
 }
 
 impl Problem for SeSync<'_, '_, '_> {
+    fn now_us(&mut self) -> u64 {
+        self.clock.micros()
+    }
+
+    fn out_of_time(&mut self) -> bool {
+        self.deadline_us != u64::MAX && self.clock.micros() >= self.deadline_us
+    }
+
     fn q_product(&mut self, x: &[f64], shape: Shape, out: &mut [f64]) -> Result<(), OptError> {
         self.dm
             .q_product(x, shape.r, out)
@@ -376,8 +386,10 @@ fn solve_connected_into(
         precond: &mut rotf,
         kind: opts.preconditioner,
         jacobi,
+        deadline_us: t_start.saturating_add(opts.limits.time_us),
+        clock,
     };
-    let t_init = clock.micros();
+    let t_init = problem.now_us();
     let mut ctx = StairCtx {
         cert: &mut cert,
         rtr: &mut rtr_s,
@@ -385,7 +397,6 @@ fn solve_connected_into(
         yq,
         lambda,
         y2,
-        clock,
         verify_us: 0,
     };
     let stair = riemannian_staircase(
@@ -399,7 +410,7 @@ fn solve_connected_into(
         &mut counters,
         &mut ctx,
     )?;
-    let t_stair = ctx.clock.micros();
+    let t_stair = problem.now_us();
     let mut timings = Timings {
         init_us: t_init.saturating_sub(t_start),
         optimize_us: t_stair.saturating_sub(t_init).saturating_sub(ctx.verify_us),
@@ -422,7 +433,7 @@ fn solve_connected_into(
     );
     loop {
         sdp_value = evaluate(&mut problem, y, shape, &mut ctx, &mut counters)?;
-        let t0 = ctx.clock.micros();
+        let t0 = problem.now_us();
         let spectrum = round_solution(&y[..shape.len()], shape, rot).map_err(OptError::Dense)?;
         solution_rank = spectrum.rank(1e-6);
         problem
@@ -430,7 +441,7 @@ fn solve_connected_into(
             .recover_translations(rot, trans)
             .map_err(SolveError::Sparse)?;
         cost = rounded_cost(&mut problem, rot, d, n, ctx.y2)?;
-        let t1 = ctx.clock.micros();
+        let t1 = problem.now_us();
         timings.round_us += t1.saturating_sub(t0);
         let bound = best_bound(
             &mut ctx,
@@ -442,7 +453,7 @@ fn solve_connected_into(
             opts,
             stair.end == StairEnd::Verified,
         );
-        timings.verify_us += ctx.clock.micros().saturating_sub(t1);
+        timings.verify_us += problem.now_us().saturating_sub(t1);
         let (lb, pe, fl) = bound?;
         lower_bound = lb;
         proven_eta = pe;

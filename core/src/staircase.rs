@@ -5,8 +5,7 @@ use crate::certificate::{min_eigenpair, test_shift, EigScratch, ShiftTest};
 use crate::matrices::Factor;
 use crate::stiefel::{inner, lift, project_tangent, retract, Shape};
 use crate::trust_region::{
-    lambda_blocks, rtr, Clock, Counters, OptError, Problem, RtrOptions, RtrScratch, RtrStop,
-    WorkLimits,
+    lambda_blocks, rtr, Counters, OptError, Problem, RtrOptions, RtrScratch, RtrStop, WorkLimits,
 };
 
 /// How the staircase ended.
@@ -38,8 +37,6 @@ pub struct StairCtx<'s, 'a> {
     pub lambda: &'s mut [f64],
     /// A second point buffer (r_max * dn) for lifting.
     pub y2: &'s mut [f64],
-    /// Time source.
-    pub clock: &'s mut dyn Clock,
     /// Microseconds spent in verification (certificate factorizations and eigen-solves).
     pub verify_us: u64,
 }
@@ -101,8 +98,11 @@ pub fn evaluate<P: Problem>(
     }
 }
 
-fn budget_left(c: &Counters, l: &WorkLimits) -> bool {
-    c.rtr_iterations < l.rtr_iterations && c.hvps < l.hvps && c.cg_iterations < l.cg_iterations
+fn budget_left<P: Problem>(problem: &mut P, c: &Counters, l: &WorkLimits) -> bool {
+    c.rtr_iterations < l.rtr_iterations
+        && c.hvps < l.hvps
+        && c.cg_iterations < l.cg_iterations
+        && !problem.out_of_time()
 }
 
 /// Run Algorithm 1 from `y` at rank `r0`; `y` holds the final point at the returned rank.
@@ -138,7 +138,7 @@ pub fn riemannian_staircase<P: Problem>(
             }
             ShiftTest::Failed { .. } => {}
         }
-        if res.stop == RtrStop::Budget || !budget_left(counters, &opts.limits) {
+        if res.stop == RtrStop::Budget || !budget_left(problem, counters, &opts.limits) {
             return Ok(StairResult {
                 r,
                 end: StairEnd::Budget,

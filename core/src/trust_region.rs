@@ -33,6 +33,14 @@ pub trait Problem {
     fn q_product(&mut self, x: &[f64], shape: Shape, out: &mut [f64]) -> Result<(), OptError>;
     /// out = X P^{-1}, an approximation of X Q~^{-1} (before projection to the tangent space).
     fn precondition(&mut self, x: &[f64], shape: Shape, out: &mut [f64]) -> Result<(), OptError>;
+    /// Microseconds on the problem's clock (0 when it has none).
+    fn now_us(&mut self) -> u64 {
+        0
+    }
+    /// Whether the wall-time budget is spent (checked at every outer and inner iteration).
+    fn out_of_time(&mut self) -> bool {
+        false
+    }
 }
 
 /// Trust-region settings (defaults: the reference implementation's known-good values).
@@ -97,6 +105,8 @@ pub struct WorkLimits {
     pub hvps: u64,
     /// tCG iterations in total.
     pub cg_iterations: u64,
+    /// Wall time in microseconds on the caller's clock, per connected component (u64::MAX: none).
+    pub time_us: u64,
 }
 
 impl WorkLimits {
@@ -105,6 +115,7 @@ impl WorkLimits {
         rtr_iterations: u64::MAX,
         hvps: u64::MAX,
         cg_iterations: u64::MAX,
+        time_us: u64::MAX,
     };
 }
 

@@ -4,6 +4,8 @@
 //! and the longest line so every buffer is allocated at its exact size; the second runs the core's
 //! streaming reader ([`sesync_core::g2o::read_g2o`]) into those buffers.
 
+pub mod solve;
+
 use std::collections::HashSet;
 use std::fmt;
 use std::io;

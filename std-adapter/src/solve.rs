@@ -1,0 +1,204 @@
+//! Host-side solve: a `Vec`-backed workspace sized exactly from the core's plan, a wall clock, and
+//! the result as JSON.
+
+use std::time::Instant;
+
+use serde_json::{json, Value};
+use sesync_core::plan::Plan;
+use sesync_core::solver::{solve_timed, Options, Report, SolveError, Status};
+use sesync_core::trust_region::Clock;
+use sesync_core::{Arena, Edge, Graph, Pose};
+
+/// Microseconds since construction, from `std::time::Instant`.
+pub struct WallClock(Instant);
+
+impl WallClock {
+    /// A clock starting now.
+    pub fn new() -> Self {
+        WallClock(Instant::now())
+    }
+}
+
+impl Default for WallClock {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Clock for WallClock {
+    fn micros(&mut self) -> u64 {
+        self.0.elapsed().as_micros() as u64
+    }
+}
+
+/// Everything a host solve produces.
+#[derive(Clone, Debug)]
+pub struct HostSolution {
+    /// Combined report (all components).
+    pub report: Report,
+    /// Per-component reports.
+    pub components: Vec<Report>,
+    /// The estimate, one pose per dense vertex.
+    pub poses: Vec<Pose>,
+    /// The plan the workspace was sized from.
+    pub plan: Plan,
+    /// Workspace high-water mark actually used.
+    pub high_water: sesync_core::Req,
+    /// Seconds spent planning.
+    pub plan_s: f64,
+    /// Seconds spent solving (everything after the plan).
+    pub solve_s: f64,
+}
+
+/// Plan, allocate exactly, solve.
+pub fn solve_graph(graph: &Graph<'_>, opts: &Options) -> Result<HostSolution, SolveError> {
+    let t0 = Instant::now();
+    let scratch_req = Plan::scratch_req(graph.d(), graph.n(), graph.m());
+    let mut sf = vec![0.0f64; scratch_req.f64s];
+    let mut si = vec![0u32; scratch_req.idx];
+    let mut scratch = Arena::new(&mut sf, &mut si);
+    let mut edge_scratch: Vec<Edge> = graph.edges().to_vec();
+    let plan = Plan::compute(graph, opts, &mut scratch, &mut edge_scratch)?;
+    drop(sf);
+    drop(si);
+    let plan_s = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
+    let mut f = vec![0.0f64; plan.total.f64s];
+    let mut i = vec![0u32; plan.total.idx];
+    let mut arena = Arena::new(&mut f, &mut i);
+    let mut poses = vec![Pose::identity(graph.d()); graph.n()];
+    let mut components = vec![empty_report(); plan.components];
+    edge_scratch.truncate(plan.edge_scratch);
+    let mut clock = WallClock::new();
+    let (report, _count) = solve_timed(
+        graph,
+        opts,
+        &mut arena,
+        &mut edge_scratch,
+        &mut poses,
+        &mut components,
+        &mut clock,
+    )?;
+    let high_water = arena.high_water();
+    Ok(HostSolution {
+        report,
+        components,
+        poses,
+        plan,
+        high_water,
+        plan_s,
+        solve_s: t1.elapsed().as_secs_f64(),
+    })
+}
+
+fn empty_report() -> Report {
+    Report {
+        status: Status::BudgetExhausted,
+        sdp_certified: false,
+        certified: false,
+        cost: f64::NAN,
+        sdp_value: f64::NAN,
+        lower_bound: f64::NEG_INFINITY,
+        proven_eta: f64::INFINITY,
+        rounding_floor: 0.0,
+        polish_rounds: 0,
+        gap: f64::INFINITY,
+        relative_gap: f64::INFINITY,
+        rank: 0,
+        solution_rank: 0,
+        counters: Default::default(),
+        factors: Default::default(),
+        timings: Default::default(),
+    }
+}
+
+/// Snake-case name of a status.
+pub fn status_name(s: Status) -> &'static str {
+    match s {
+        Status::GloballyOptimal => "globally_optimal",
+        Status::RelaxationNotExact => "relaxation_not_exact",
+        Status::GapAboveTolerance => "gap_above_tolerance",
+        Status::MaxRankReached => "max_rank_reached",
+        Status::BudgetExhausted => "budget_exhausted",
+        Status::EigenSolverFailed => "eigen_solver_failed",
+    }
+}
+
+/// A finite float as JSON, else null (JSON has no infinities).
+fn num(x: f64) -> Value {
+    if x.is_finite() {
+        json!(x)
+    } else {
+        Value::Null
+    }
+}
+
+/// The report as the JSON object `sesync solve --json` prints (timings in seconds).
+pub fn report_json(graph: &Graph<'_>, sol: &HostSolution, read_s: f64) -> Value {
+    let r = &sol.report;
+    let us = |x: u64| x as f64 * 1e-6;
+    json!({
+        "status": status_name(r.status),
+        "certified": r.certified,
+        "sdp_certified": r.sdp_certified,
+        "d": graph.d(),
+        "poses": graph.n(),
+        "edges": graph.m(),
+        "components": sol.plan.components,
+        "cost": num(r.cost),
+        "sdp_value": num(r.sdp_value),
+        "lower_bound": num(r.lower_bound),
+        "gap": num(r.gap),
+        "suboptimality": num(r.relative_gap),
+        "proven_eta": num(r.proven_eta),
+        "rounding_floor": num(r.rounding_floor),
+        "rank": r.rank,
+        "solution_rank": r.solution_rank,
+        "staircase_levels": r.counters.staircase_levels,
+        "rtr_iterations": r.counters.rtr_iterations,
+        "hvps": r.counters.hvps,
+        "cg_iterations": r.counters.cg_iterations,
+        "eig_iterations": r.counters.eig_iterations,
+        "polish_rounds": r.polish_rounds,
+        "workspace_bytes": sol.plan.bytes(),
+        "workspace_high_water_bytes": sol.high_water.bytes(),
+        "nnz_l": {
+            "translational": r.factors[0].nnz_l,
+            "rotational": r.factors[1].nnz_l,
+            "certificate": r.factors[2].nnz_l,
+        },
+        "time_s": read_s + sol.plan_s + sol.solve_s,
+        "timings": {
+            "read": read_s,
+            "plan": sol.plan_s,
+            "init": us(r.timings.init_us),
+            "optimize": us(r.timings.optimize_us),
+            "verify": us(r.timings.verify_us),
+            "round": us(r.timings.round_us),
+        },
+        "per_component": sol.components.iter().map(|c| json!({
+            "status": status_name(c.status),
+            "certified": c.certified,
+            "sdp_certified": c.sdp_certified,
+            "cost": num(c.cost),
+            "lower_bound": num(c.lower_bound),
+        })).collect::<Vec<_>>(),
+    })
+}
+
+/// One-line description of a solve error for the command line.
+pub fn describe_solve_error(e: &SolveError) -> String {
+    match e {
+        SolveError::BadOptions(what) => format!("bad options: {what}"),
+        SolveError::OutOfMemory(o) => format!(
+            "workspace too small: {:?} buffer needed {} more elements, {} available",
+            o.buffer, o.requested, o.available
+        ),
+        SolveError::Sparse(s) => format!("sparse factorization failed: {s}"),
+        SolveError::Graph(g) => format!("unusable graph: {g}"),
+        SolveError::Numerical(n) => format!("numerical failure: {n:?}"),
+        SolveError::Output { needed, found } => {
+            format!("output buffer too short: need {needed}, got {found}")
+        }
+    }
+}
