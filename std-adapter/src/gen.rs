@@ -264,8 +264,8 @@ pub fn measure(
 ) -> ([f64; 9], [f64; 3]) {
     let rij = mat_tmul(d, &xi.r, &xj.r);
     let mut diff = [0.0; 3];
-    for k in 0..d {
-        diff[k] = xj.t[k] - xi.t[k];
+    for (k, dk) in diff.iter_mut().enumerate().take(d) {
+        *dk = xj.t[k] - xi.t[k];
     }
     let mut t = mat_tvec(d, &xi.r, &diff);
     let r = if kappa == f64::INFINITY {
@@ -354,7 +354,7 @@ pub struct Cube {
 pub fn lattice_point(d: usize, side: usize, k: usize) -> [usize; 3] {
     let plane = |q: usize| -> (usize, usize) {
         let y = q / side;
-        let x = if y % 2 == 0 {
+        let x = if y.is_multiple_of(2) {
             q % side
         } else {
             side - 1 - q % side
@@ -368,7 +368,7 @@ pub fn lattice_point(d: usize, side: usize, k: usize) -> [usize; 3] {
     let s2 = side * side;
     let z = k / s2;
     let q = k % s2;
-    let (x, y) = if z % 2 == 0 {
+    let (x, y) = if z.is_multiple_of(2) {
         plane(q)
     } else {
         plane(s2 - 1 - q)
@@ -460,8 +460,7 @@ pub fn cube(params: &CubeParams) -> Cube {
         index_of[(p[2] * side + p[1]) * side + p[0]] = k;
     }
     let mut select_rng = SplitMix64::stream(seed, 1);
-    for i in 0..n {
-        let p = points[i];
+    for (i, &p) in points.iter().enumerate() {
         let mut neighbours: Vec<usize> = Vec::with_capacity(2 * d);
         for c in 0..d {
             for step in [-1i64, 1] {
@@ -627,9 +626,9 @@ pub fn write_g2o_edge<W: Write>(out: &mut W, d: usize, e: &Edge) -> io::Result<(
             2.0 * e.kappa,
         ];
         let mut info = Vec::with_capacity(21);
-        for r in 0..6 {
+        for (r, &dr) in diag.iter().enumerate() {
             for c in r..6 {
-                info.push(if r == c { diag[r] } else { 0.0 });
+                info.push(if r == c { dr } else { 0.0 });
             }
         }
         write_nums(out, &info)?;

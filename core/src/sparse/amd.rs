@@ -59,12 +59,7 @@ pub fn order(a: &CscRef<'_>, perm: &mut [u32], arena: &mut Arena<'_>) -> Result<
         return Err(SparseError::TooLarge { n, nnz: a.nnz() });
     }
     arena.check(order_req(n, a.nnz()))?;
-    let mut scope = arena.scope();
-    let result = run(a, perm, iwlen, &mut scope);
-    let peak = scope.high_water();
-    drop(scope);
-    arena.absorb(peak);
-    result
+    super::scoped(arena, |s| run(a, perm, iwlen, s))
 }
 
 /// Allocates the quotient graph, eliminates every node, and writes the order.

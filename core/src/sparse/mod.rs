@@ -18,7 +18,7 @@ pub use solve::{permute_rows, solve_req, unpermute_rows};
 pub use symbolic::{Ordering, SymbolicCholesky};
 
 use crate::error::Buffer;
-use crate::workspace::OutOfMemory;
+use crate::workspace::{Arena, OutOfMemory};
 
 /// Marks "no node" in u32 index arrays (tree roots, empty lists).
 pub const NONE: u32 = u32::MAX;
@@ -85,4 +85,18 @@ impl core::fmt::Display for SparseError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         core::fmt::Debug::fmt(self, f)
     }
+}
+
+/// Runs `f` on a scratch scope of `arena`, then folds the scope's high-water mark back.
+pub(crate) fn scoped<T>(
+    arena: &mut Arena<'_>,
+    f: impl FnOnce(&mut Arena<'_>) -> Result<T, SparseError>,
+) -> Result<T, SparseError> {
+    let (result, peak) = {
+        let mut s = arena.scope();
+        let r = f(&mut s);
+        (r, s.high_water())
+    };
+    arena.absorb(peak);
+    result
 }

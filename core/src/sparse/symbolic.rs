@@ -126,23 +126,11 @@ impl<'a> SymbolicCholesky<'a> {
             Ordering::Given(p) => perm.copy_from_slice(p),
         }
         invert_perm(perm, iperm)?;
-        {
-            let mut s = arena.scope();
-            let r = permute_upper(&a, iperm, c_col_ptr, c_row_idx, a_to_c, &mut s);
-            let peak = s.high_water();
-            drop(s);
-            arena.absorb(peak);
-            r?;
-        }
+        super::scoped(arena, |s| {
+            permute_upper(&a, iperm, c_col_ptr, c_row_idx, a_to_c, s)
+        })?;
         let c = CscRef::pattern(n, c_col_ptr, c_row_idx);
-        {
-            let mut s = arena.scope();
-            let r = tree_and_pointers(&c, parent, l_col_ptr, &mut s);
-            let peak = s.high_water();
-            drop(s);
-            arena.absorb(peak);
-            r?;
-        }
+        super::scoped(arena, |s| tree_and_pointers(&c, parent, l_col_ptr, s))?;
         Ok(SymbolicCholesky {
             n,
             perm,
