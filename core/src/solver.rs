@@ -62,6 +62,9 @@ pub struct Options {
     pub eta: f64,
     /// Relative suboptimality within which the rounded estimate is called certified.
     pub gap_tol: f64,
+    /// Absolute suboptimality (objective units) that also counts as certified: for costs near
+    /// zero (noise-free data) no relative bound is possible. Default 1e-9.
+    pub gap_abs_tol: f64,
     /// Eigen-solver iterations per saddle escape.
     pub eig_max_iterations: u64,
     /// Eigen-solver relative residual tolerance.
@@ -83,6 +86,7 @@ impl Default for Options {
             limits: WorkLimits::UNLIMITED,
             eta: 1e-3,
             gap_tol: 1e-6,
+            gap_abs_tol: 1e-9,
             eig_max_iterations: 1000,
             eig_tol: 1e-4,
             polish_rounds: 3,
@@ -218,6 +222,11 @@ impl From<ChordalError> for SolveError {
 }
 
 impl Options {
+    /// The suboptimality gap within which an estimate of cost `cost` counts as certified.
+    pub fn allowed_gap(&self, cost: f64) -> f64 {
+        (self.gap_tol * libm::fabs(cost)).max(self.gap_abs_tol)
+    }
+
     /// Check ranges (r0, r_max, eta, tolerances) for dimension d.
     pub fn validate(&self, d: usize) -> Result<(), SolveError> {
         if self.r0 < d {
@@ -229,8 +238,8 @@ impl Options {
         if !(self.eta >= 0.0 && self.eta.is_finite()) {
             return Err(SolveError::BadOptions("eta must be finite and >= 0"));
         }
-        if !(self.gap_tol >= 0.0) {
-            return Err(SolveError::BadOptions("gap_tol must be >= 0"));
+        if !(self.gap_tol >= 0.0) || !(self.gap_abs_tol >= 0.0) {
+            return Err(SolveError::BadOptions("gap tolerances must be >= 0"));
         }
         if !(self.rtr.initial_radius > 0.0) {
             return Err(SolveError::BadOptions("initial radius must be > 0"));
@@ -423,6 +432,7 @@ fn solve_connected_into(
     // Bound and rounding, polished while the bound is loose and budget remains.
     let mut polish = 0usize;
     let mut last_eta = f64::INFINITY;
+    let mut allowed;
     let (
         mut cost,
         mut sdp_value,
@@ -443,6 +453,7 @@ fn solve_connected_into(
         cost = rounded_cost(&mut problem, rot, d, n, ctx.y2)?;
         let t1 = problem.now_us();
         timings.round_us += t1.saturating_sub(t0);
+        allowed = opts.allowed_gap(cost);
         let bound = best_bound(
             &mut ctx,
             edges,
@@ -452,29 +463,23 @@ fn solve_connected_into(
             cost,
             opts,
             stair.end == StairEnd::Verified,
+            allowed,
         );
         timings.verify_us += problem.now_us().saturating_sub(t1);
         let (lb, pe, fl) = bound?;
         lower_bound = lb;
         proven_eta = pe;
         rounding_floor = fl;
-        let rel = (cost - lower_bound) / libm::fabs(cost).max(1e-300);
         let verified = stair.end == StairEnd::Verified;
-        // Polishing only helps when the rounding matches the SDP value (exact case) but the shift
-        // needed for the bound is not yet provable; a real rounding gap does not close.
-        let rounding_gap = (cost - sdp_value) / libm::fabs(cost).max(1e-300);
-        // Nor does it help when the factorization's rounding floor alone exceeds the gap budget.
-        let floor_bound = rounding_floor * dn >= 0.9 * opts.gap_tol * libm::fabs(cost);
-        // And a round that did not halve the provable shift will not be helped by another.
+        let closed = cost - lower_bound <= allowed;
+        // Polishing does not help when the factorization's rounding floor alone exceeds the budget
+        // (the bound is then limited by floating point, not by how stationary Y is) ...
+        let floor_bound =
+            rounding_floor * dn >= 0.9 * allowed.max(opts.gap_tol * libm::fabs(sdp_value));
+        // ... and a round that did not halve the provable shift will not be helped by another.
         let stalled = proven_eta > 0.5 * last_eta;
         last_eta = proven_eta;
-        if !verified
-            || rel <= opts.gap_tol
-            || polish >= opts.polish_rounds
-            || rounding_gap > opts.gap_tol
-            || floor_bound
-            || stalled
-        {
+        if !verified || closed || polish >= opts.polish_rounds || floor_bound || stalled {
             break;
         }
         polish += 1;
@@ -507,14 +512,12 @@ fn solve_connected_into(
     let sdp_certified = stair.end == StairEnd::Verified && lower_bound.is_finite();
     let gap = cost - lower_bound;
     let relative_gap = gap / libm::fabs(cost).max(1e-300);
-    let certified = sdp_certified && relative_gap <= opts.gap_tol;
+    let certified = sdp_certified && gap <= allowed;
     let status = if certified {
         Status::GloballyOptimal
     } else {
         match stair.end {
-            StairEnd::Verified if (cost - sdp_value) > opts.gap_tol * libm::fabs(cost) => {
-                Status::RelaxationNotExact
-            }
+            StairEnd::Verified if (cost - sdp_value) > allowed => Status::RelaxationNotExact,
             StairEnd::Verified => Status::GapAboveTolerance,
             StairEnd::MaxRank => Status::MaxRankReached,
             StairEnd::Budget => Status::BudgetExhausted,
@@ -585,6 +588,7 @@ fn best_bound(
     cost: f64,
     opts: &Options,
     verified: bool,
+    allowed: f64,
 ) -> Result<(f64, f64, f64), SolveError> {
     let dn = (d * n) as f64;
     let mut proven: Option<(f64, f64)> = None;
@@ -596,10 +600,17 @@ fn best_bound(
             }
         };
     if verified {
-        // The gap tolerance asks for eta * d n + (cost - F(Y)) <= gap_tol |cost|; leave 10% of it
-        // for the rounding gap cost - F(Y), which is at roundoff level when the relaxation is exact.
-        let room = 0.9 * opts.gap_tol * libm::fabs(cost) - (cost - sdp_value).max(0.0);
-        let target = (room.max(0.0) / dn).min(opts.eta);
+        // The gap budget asks for eta * d n + (cost - F(Y)) <= allowed; leave 10% of it for the
+        // rounding gap cost - F(Y), which is at roundoff level when the relaxation is exact. When the
+        // rounding gap alone exceeds the budget (inexact relaxation), still sharpen the bound on
+        // p*_SDP to the gap tolerance relative to F(Y).
+        let room = 0.9 * allowed - (cost - sdp_value).max(0.0);
+        let want = if room > 0.0 {
+            room
+        } else {
+            0.9 * opts.gap_tol * libm::fabs(sdp_value)
+        };
+        let target = (want / dn).min(opts.eta).max(opts.eta * 1e-14);
         let mut hi = opts.eta; // proven
         proven = try_eta(hi, ctx)?;
         if proven.is_some() && target < hi {

@@ -319,8 +319,8 @@ fn refactor_with_new_values() {
         let mut m2 = Sym::new(m.n);
         let mut v2 = Vec::new();
         for j in 0..m.n {
-            for p in cp[j] as usize..cp[j + 1] as usize {
-                let i = ri[p] as usize;
+            for &i in &ri[cp[j] as usize..cp[j + 1] as usize] {
+                let i = i as usize;
                 let x = if i == j {
                     2.0 * m.a[(i, j)] + 1.0
                 } else {
@@ -392,8 +392,8 @@ fn singular_laplacian_reports_column() {
             deg[i] += w;
             deg[j] += w;
         }
-        for i in 0..n {
-            m.set(i, i, deg[i]);
+        for (i, &di) in deg.iter().enumerate() {
+            m.set(i, i, di);
         }
         for ordering in [Ordering::Amd, Ordering::Natural] {
             with_factor(&m, ordering, |sym, num, v| {
@@ -789,4 +789,44 @@ fn sym_matvec_matches_dense() {
         assert!((y[i] - yd[i]).abs() < 1e-12);
     }
     assert!(a.sym_upper_matvec(&x[..24], &mut y).is_err());
+}
+
+#[test]
+fn larger_random_graphs_exercise_compaction() {
+    // Big enough for the quotient graph to run out of elbow room and compact.
+    let mut rng = Rng(11);
+    let mut compactions = 0;
+    for &(n, p) in &[(200usize, 0.05), (1000, 0.005), (2000, 0.002), (600, 0.02)] {
+        let m = random_spd(&mut rng, n, p);
+        let (cp, ri, v) = m.upper();
+        let a = CscRef::new(n, n, &cp, &ri, &v);
+        let req = amd::order_req(n, ri.len());
+        let mut ib = vec![0u32; req.idx];
+        let mut arena = Arena::new(&mut [], &mut ib);
+        let mut perm = vec![0u32; n];
+        let info = amd::order(&a, &mut perm, &mut arena).unwrap();
+        compactions += info.compactions;
+        with_factor(&m, Ordering::Given(&perm), |sym, num, v2| {
+            num.factor(sym, v2).unwrap();
+            let b: Vec<f64> = (0..2 * n).map(|_| rng.sym()).collect();
+            let mut x = b.clone();
+            let mut w = vec![0.0; 2 * n];
+            num.solve_in_place(sym, &mut x, 2, &mut w).unwrap();
+            let mut ax = vec![0.0; 2 * n];
+            a.sym_upper_matmul(&x, &mut ax, 2).unwrap();
+            let err = ax
+                .iter()
+                .zip(&b)
+                .map(|(p, q)| (p - q).abs())
+                .fold(0.0, f64::max);
+            assert!(err < 1e-10, "residual {err}");
+            // The analysis' own AMD run gives the same order (deterministic).
+            let (mut fb2, mut ib2) = buffers(SymbolicCholesky::total_req(n, v.len()));
+            let mut arena2 = Arena::new(&mut fb2, &mut ib2);
+            let s2 = SymbolicCholesky::analyze(a, &mut arena2).unwrap();
+            assert_eq!(s2.perm(), &perm[..]);
+            assert_eq!(s2.nnz_l(), sym.nnz_l());
+        });
+    }
+    assert!(compactions > 0, "no compaction exercised");
 }

@@ -1,4 +1,5 @@
 //! Tests of the cube generator and the samplers of the generative model (10).
+#![allow(clippy::needless_range_loop)] // Matrix code indexes several arrays by the same index.
 
 use sesync_core::graph::{Edge, Graph, GraphStorage, Pose};
 use sesync_std::gen::*;

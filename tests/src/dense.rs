@@ -373,7 +373,7 @@ pub fn sym_block_diag(d: usize, m: &DMatrix<f64>) -> DMatrix<f64> {
     let mut out = DMatrix::zeros(nd, nd);
     for k in 0..nd / d {
         let b = m.view((d * k, d * k), (d, d));
-        let s = (&b + b.transpose()) * 0.5;
+        let s = (b + b.transpose()) * 0.5;
         out.view_mut((d * k, d * k), (d, d)).copy_from(&s);
     }
     out

@@ -291,8 +291,8 @@ mod tests {
             assert_eq!((e.kappa, e.tau), (1.0, 1.0));
             let (xi, xj) = (&g.truth[e.i as usize], &g.truth[e.j as usize]);
             let rij = sesync_std::gen::mat_tmul(3, &xi.r, &xj.r);
-            for k in 0..9 {
-                assert!((rij[k] - e.r[k]).abs() < 1e-14);
+            for (a, b) in rij.iter().zip(&e.r) {
+                assert!((a - b).abs() < 1e-14);
             }
         }
     }

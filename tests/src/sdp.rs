@@ -148,7 +148,7 @@ fn svec_index(row: usize, col: usize) -> usize {
 pub fn solve_sdp(d: usize, q: &DMatrix<f64>, opts: &SdpOptions) -> SdpSolution {
     let nd = q.nrows();
     assert_eq!(q.ncols(), nd);
-    assert!(nd % d == 0, "Q must be dn x dn");
+    assert!(nd.is_multiple_of(d), "Q must be dn x dn");
     let n = nd / d;
     let q = dense::symmetrize(q.clone());
     let scale = q.amax().max(f64::MIN_POSITIVE);

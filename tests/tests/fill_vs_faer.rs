@@ -276,6 +276,11 @@ fn fill_within_ratio_of_faer() {
         }
         rows.push(measure(format!("{stem} cert"), certificate(n, d, &edges)));
     }
+    report(&rows);
+}
+
+/// Prints the table and asserts the ratio for every row.
+fn report(rows: &[Row]) {
     println!(
         "{:<24} {:>7} {:>8} {:>10} {:>10} {:>6} {:>9} {:>9} {:>9} {:>9}",
         "pattern",
@@ -290,11 +295,11 @@ fn fill_within_ratio_of_faer() {
         "faer ldl"
     );
     let mut worst: f64 = 0.0;
-    for r in &rows {
+    for r in rows {
         let ratio = r.ours as f64 / r.faer as f64;
         worst = worst.max(ratio);
         println!(
-            "{:<24} {:>7} {:>8} {:>10} {:>10} {:>6.3} {:>8.2}ms {:>7.2}ms {:>7.2}ms {:>7.2}ms",
+            "{:<24} {:>7} {:>8} {:>10} {:>10} {:>6.3} {:>7.2}ms {:>7.2}ms {:>7.2}ms {:>7.2}ms",
             r.name,
             r.n,
             r.nnz_a,
@@ -308,8 +313,47 @@ fn fill_within_ratio_of_faer() {
         );
     }
     println!("worst ratio {worst:.3} (nnz(L) includes the diagonal)");
-    for r in &rows {
+    for r in rows {
         let ratio = r.ours as f64 / r.faer as f64;
         assert!(ratio <= MAX_RATIO, "{}: ratio {ratio:.3}", r.name);
     }
+}
+
+/// Random graphs (which make our quotient graph compact) and grids: same ratio bound.
+#[test]
+fn synthetic_fill_within_ratio_of_faer() {
+    let mut state: u64 = 0x2545_f491_4f6c_dd1d;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    };
+    let mut rows = Vec::new();
+    for &(n, avg_deg) in &[(1000usize, 5usize), (2000, 4), (5000, 3), (600, 12)] {
+        let mut u = Upper::new(n);
+        for _ in 0..n * avg_deg / 2 {
+            let i = (next() % n as u64) as usize;
+            let j = (next() % n as u64) as usize;
+            if i != j {
+                u.add(i, j);
+            }
+        }
+        rows.push(measure(format!("random n={n} deg={avg_deg}"), u));
+    }
+    for &(k, dims) in &[(100usize, 2usize), (20, 3)] {
+        let n = k.pow(dims as u32);
+        let mut u = Upper::new(n);
+        for v in 0..n {
+            let mut stride = 1;
+            for _ in 0..dims {
+                if (v / stride) % k + 1 < k {
+                    u.add(v, v + stride);
+                }
+                stride *= k;
+            }
+        }
+        rows.push(measure(format!("grid {k}^{dims}"), u));
+    }
+    report(&rows);
 }

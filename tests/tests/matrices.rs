@@ -4,7 +4,8 @@
 use nalgebra::{DMatrix, DVector};
 use sesync_core::chordal::chordal_initialization;
 use sesync_core::matrices::{
-    fill_certificate, fill_rotational, fill_translational, objective, DataMatrices, Factor, Kind, Pattern, PIN,
+    fill_certificate, fill_rotational, fill_translational, objective, DataMatrices, Factor, Kind,
+    Pattern, PIN,
 };
 use sesync_core::{Arena, Pose};
 use sesync_tests::dense;
@@ -38,7 +39,10 @@ struct Buffers {
 
 impl Buffers {
     fn new() -> Self {
-        Buffers { f: vec![0.0; 4_000_000], i: vec![0; 2_000_000] }
+        Buffers {
+            f: vec![0.0; 4_000_000],
+            i: vec![0; 2_000_000],
+        }
     }
 }
 
@@ -65,12 +69,18 @@ fn q_products_match_dense_q_tilde() {
         let r = 4;
         let mut dm = DataMatrices::new(&graph, r, &mut arena).unwrap();
         // Y (r x dn, column-major) with deterministic pseudo-random entries.
-        let y = DMatrix::from_fn(r, d * n, |i, j| ((i * 31 + j * 17 + seed as usize) % 13) as f64 / 7.0 - 0.8);
+        let y = DMatrix::from_fn(r, d * n, |i, j| {
+            ((i * 31 + j * 17 + seed as usize) % 13) as f64 / 7.0 - 0.8
+        });
         let mut out = vec![0.0; r * d * n];
         dm.q_product(y.as_slice(), r, &mut out).unwrap();
         let want = &y * &q;
         let got = DMatrix::from_column_slice(r, d * n, &out);
-        assert!(mat_rel(&got, &want) < 1e-10, "d={d} n={n}: Q product rel err {}", mat_rel(&got, &want));
+        assert!(
+            mat_rel(&got, &want) < 1e-10,
+            "d={d} n={n}: Q product rel err {}",
+            mat_rel(&got, &want)
+        );
         // F(Y) = tr(Q Y^T Y).
         let f_dense = (&y * &q * y.transpose()).trace();
         let f_ours: f64 = y.as_slice().iter().zip(&out).map(|(a, b)| a * b).sum();
@@ -93,7 +103,10 @@ fn pi_product_matches_dense_projector() {
         dm.pi_product(&mut ours).unwrap();
         let want = &pi * DVector::from_vec(w);
         let got = DVector::from_vec(ours.clone());
-        assert!((&got - &want).norm() <= 1e-10 * want.norm().max(1.0), "Pi product mismatch d={d} n={n}");
+        assert!(
+            (&got - &want).norm() <= 1e-10 * want.norm().max(1.0),
+            "Pi product mismatch d={d} n={n}"
+        );
         // The defining properties: Pi w lies in ker(A Omega^1/2), and Pi is idempotent.
         let x = dense::incidence(n, &g.edges) * dense::omega_sqrt(&g.edges);
         assert!((&x * &got).norm() <= 1e-10 * x.norm() * got.norm().max(1.0));
@@ -138,7 +151,8 @@ fn sparse_matrices_match_dense_definitions() {
                 let mut blk = [0.0; 9];
                 for a in 0..d {
                     for bb in 0..d {
-                        blk[bb * d + a] = ((a + bb + k) % 3) as f64 * 0.1 + if a == bb { 1.0 } else { 0.0 };
+                        blk[bb * d + a] =
+                            ((a + bb + k) % 3) as f64 * 0.1 + if a == bb { 1.0 } else { 0.0 };
                     }
                 }
                 blk.into_iter().take(d * d).collect::<Vec<_>>()
@@ -161,7 +175,10 @@ fn sparse_matrices_match_dense_definitions() {
         for k in 0..d * n {
             mm[(n + k, n + k)] += 0.5;
         }
-        assert!(mat_rel(&densify(&c.pattern, &vals), &mm) < 1e-12, "certificate matrix d={d} n={n}");
+        assert!(
+            mat_rel(&densify(&c.pattern, &vals), &mm) < 1e-12,
+            "certificate matrix d={d} n={n}"
+        );
     }
 }
 
@@ -186,7 +203,10 @@ fn objective_and_translations_match_dense() {
         for k in 0..n {
             for a in 0..d {
                 // Both fix the gauge at vertex 0.
-                assert!((t[k * d + a] - want[k][a]).abs() < 1e-9 * (1.0 + want[k][a].abs()), "t* differs");
+                assert!(
+                    (t[k * d + a] - want[k][a]).abs() < 1e-9 * (1.0 + want[k][a].abs()),
+                    "t* differs"
+                );
             }
         }
         // tr(Q R^T R) = objective (11) with t*, edge by edge, both in the core and densely.
@@ -195,7 +215,10 @@ fn objective_and_translations_match_dense() {
         let f_11 = objective(d, &g.edges, &rot, &t);
         let poses: Vec<Pose> = (0..n)
             .map(|k| {
-                let mut p = Pose { r: rots[k], t: [0.0; 3] };
+                let mut p = Pose {
+                    r: rots[k],
+                    t: [0.0; 3],
+                };
                 p.t[..d].copy_from_slice(&t[k * d..(k + 1) * d]);
                 p
             })
@@ -221,7 +244,10 @@ fn chordal_initialization_is_exact_without_noise() {
         for k in 0..g.n {
             let want = r0.transpose() * dense::mat(d, &g.truth[k].r);
             let got = DMatrix::from_column_slice(d, d, &rot[k * d * d..(k + 1) * d * d]);
-            assert!((got - want).norm() < 1e-9, "chordal rotation {k} differs (d={d})");
+            assert!(
+                (got - want).norm() < 1e-9,
+                "chordal rotation {k} differs (d={d})"
+            );
         }
     }
 }

@@ -45,14 +45,22 @@ pub const fn order_req(n: usize, nnz_upper: usize) -> Req {
     )
 }
 
-/// Computes a fill-reducing ordering of the symmetric matrix whose upper triangle is `a`:
-/// `perm[k]` is the original index of the k-th pivot. Scratch comes from a scope of `arena`.
-pub fn order(a: &CscRef<'_>, perm: &mut [u32], arena: &mut Arena<'_>) -> Result<(), SparseError> {
+/// What the ordering run did, for diagnostics and tests.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Info {
+    /// Garbage collections of the quotient graph.
+    pub compactions: usize,
+    /// Variables set aside as dense (ordered last).
+    pub dense: usize,
+}
+
+/// Fill-reducing order of the matrix with upper triangle `a`; `perm[k]` is pivot k's original index.
+pub fn order(a: &CscRef<'_>, perm: &mut [u32], arena: &mut Arena<'_>) -> Result<Info, SparseError> {
     a.validate_upper()?;
     let n = a.ncols;
     super::csc::check_len(perm.len(), n)?;
     if n == 0 {
-        return Ok(());
+        return Ok(Info::default());
     }
     let iwlen = iw_len(n, a.nnz());
     if iwlen > u32::MAX as usize {
@@ -68,7 +76,7 @@ fn run(
     perm: &mut [u32],
     iwlen: usize,
     s: &mut Arena<'_>,
-) -> Result<(), SparseError> {
+) -> Result<Info, SparseError> {
     let n = a.ncols;
     let mut g = Graph {
         n,
@@ -95,6 +103,8 @@ fn run(
         mindeg: 0,
         out: perm,
         nout: 0,
+        compactions: 0,
+        dense: 0,
     };
     g.build(a);
     g.init();
@@ -106,7 +116,10 @@ fn run(
     if g.nout != n {
         return Err(SparseError::Internal);
     }
-    Ok(())
+    Ok(Info {
+        compactions: g.compactions,
+        dense: g.dense,
+    })
 }
 
 /// The quotient graph and the bookkeeping of the elimination.
@@ -159,6 +172,10 @@ struct Graph<'s, 'p> {
     out: &'p mut [u32],
     /// Entries of `out` written.
     nout: usize,
+    /// Garbage collections so far.
+    compactions: usize,
+    /// Dense variables set aside.
+    dense: usize,
 }
 
 impl Graph<'_, '_> {
@@ -220,6 +237,7 @@ impl Graph<'_, '_> {
                 self.kind[x] = DENSE;
                 self.len[x] = 0;
                 self.nel += 1;
+                self.dense += 1;
             } else {
                 self.dlist_insert(x, d);
             }
@@ -427,6 +445,7 @@ impl Graph<'_, '_> {
 
     /// Garbage collection: slides every live list to the front of `iw`, in storage order.
     fn compact(&mut self) {
+        self.compactions += 1;
         let n = self.n;
         for x in 0..n {
             let l = self.len[x];
@@ -476,9 +495,7 @@ impl Graph<'_, '_> {
         }
     }
 
-    /// Prunes each variable of the new element, bounds its degree, mass-eliminates the ones left
-    /// only next to it, adds the element to the others' lists and hashes them. Returns the size
-    /// mass-eliminated.
+    /// Prunes the new element's variables, bounds their degrees, mass-eliminates; returns that size.
     fn update_variables(
         &mut self,
         k: usize,
@@ -536,7 +553,7 @@ impl Graph<'_, '_> {
             if q >= p3 {
                 return Err(SparseError::Internal);
             }
-            if (deg as u32) < self.degree[i] {
+            if deg < self.degree[i] as usize {
                 self.degree[i] = deg as u32;
             }
             // Put k first among the elements; the displaced entries move to the ends.
@@ -605,8 +622,7 @@ impl Graph<'_, '_> {
             .all(|&x| self.w[x as usize] == mark)
     }
 
-    /// Final approximate degrees of the surviving variables of the new element, back into the
-    /// degree lists; the element's list is compacted to them. Returns how many survive.
+    /// Final degrees of the element's surviving variables, back into the lists; returns their count.
     fn finalize_degrees(&mut self, lme: core::ops::Range<usize>, dk: usize) -> usize {
         let start = lme.start;
         let mut q = start;

@@ -99,15 +99,7 @@ impl<'a> SymbolicCholesky<'a> {
         arena.check(Self::total_req(n, nnz))?;
         if let Ordering::Given(p) = ordering {
             // Validate before anything persistent is carved, so a bad order costs no memory.
-            let mut s = arena.scope();
-            let r = s
-                .idx(n)
-                .map_err(SparseError::from)
-                .and_then(|t| check_perm(p, n, t));
-            let peak = s.high_water();
-            drop(s);
-            arena.absorb(peak);
-            r?;
+            super::scoped(arena, |s| check_perm(p, n, s.idx(n)?))?;
         }
         let perm = arena.idx(n)?;
         let iperm = arena.idx(n)?;
@@ -117,7 +109,9 @@ impl<'a> SymbolicCholesky<'a> {
         let parent = arena.idx(n)?;
         let l_col_ptr = arena.idx(n + 1)?;
         match ordering {
-            Ordering::Amd => amd::order(&a, perm, arena)?,
+            Ordering::Amd => {
+                amd::order(&a, perm, arena)?;
+            }
             Ordering::Natural => {
                 for (k, p) in perm.iter_mut().enumerate() {
                     *p = k as u32;

@@ -105,8 +105,8 @@ fn info(args: &InfoArgs) -> Result<String, String> {
              poses: {}\n\
              edges: {}\n\
              connected components: {}\n\
-             kappa: {:e} .. {:e}\n\
-             tau: {:e} .. {:e}\n\
+             kappa: {} .. {}\n\
+             tau: {} .. {}\n\
              initial guess: {}\n\
              lines: {} ({} vertex, {} blank, {} comment, {} skipped unknown)\n",
             args.file.display(),
