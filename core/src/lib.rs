@@ -6,6 +6,10 @@
 //! `staircase` -> `certificate` -> `rounding` -> `translations`.
 #![no_std]
 #![forbid(unsafe_code)]
+// `!(x > 0.0)` is deliberate throughout: unlike `x <= 0.0` it also rejects NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+// Index loops mirror the paper's and CSparse's notation in the numeric kernels.
+#![allow(clippy::needless_range_loop)]
 
 pub mod certificate;
 pub mod chordal;

@@ -1,6 +1,8 @@
 //! Issue 3 acceptance: every sparse object and product of the core's data matrices against a dense
 //! construction of the same matrix from its definition in the paper (tests/src/dense.rs).
 
+#![allow(clippy::needless_range_loop)]
+
 use nalgebra::{DMatrix, DVector};
 use sesync_core::chordal::chordal_initialization;
 use sesync_core::matrices::{

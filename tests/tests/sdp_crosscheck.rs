@@ -192,11 +192,13 @@ fn inexact_relaxation_is_reported_with_true_bounds() {
 fn early_stop_is_not_certified_and_bound_is_true() {
     let g = random_graph(3, 12, 8, 5.0, 30.0, 99, false);
     let graph = g.graph();
-    let mut opts = Options::default();
-    opts.init = sesync_core::solver::Initialization::Random(3);
-    opts.limits = WorkLimits {
-        hvps: 2,
-        ..WorkLimits::UNLIMITED
+    let opts = Options {
+        init: sesync_core::solver::Initialization::Random(3),
+        limits: WorkLimits {
+            hvps: 2,
+            ..WorkLimits::UNLIMITED
+        },
+        ..Options::default()
     };
     let sol = solve_graph(&graph, &opts).expect("solver runs");
     let r = sol.report;
