@@ -174,7 +174,10 @@ pub struct GraphSpec {
 #[derive(Debug)]
 pub enum BudgetError {
     /// The file could not be read.
-    Read { path: PathBuf, error: std::io::Error },
+    Read {
+        path: PathBuf,
+        error: std::io::Error,
+    },
     /// Not valid TOML, or not the expected keys and types.
     Parse { source: String, message: String },
     /// Valid TOML with a value that makes no sense.
@@ -436,7 +439,10 @@ r_max = 5
             ("[[graph]]\nfile = 3", "bad budget file"),
             ("[[graph]]\nfile = \"x\"\nbogus = 1", "unknown field"),
             ("[[graph]]\nfile = \"x\"", "arena_bytes"),
-            ("[defaults]\narena_bytes = -5\n[[graph]]\nfile = \"x\"", "bad budget"),
+            (
+                "[defaults]\narena_bytes = -5\n[[graph]]\nfile = \"x\"",
+                "bad budget",
+            ),
             (
                 "[defaults]\nfile = \"x\"\n[[graph]]\nfile = \"x\"",
                 "cannot set",

@@ -155,8 +155,7 @@ pub fn estimate(graph: &Graph<'_>, r_max: usize) -> Result<Estimate, String> {
     let (plan, scratch) = plan_graph(graph, r_max)?;
     let edge = std::mem::size_of::<Edge>();
     let arena_bytes = arena_bytes_for(plan.total).max(arena_bytes_for(scratch));
-    let vertex_storage_bytes =
-        graph.n() * 8 + sesync_core::graph::id_table_len(graph.n()) * 4;
+    let vertex_storage_bytes = graph.n() * 8 + sesync_core::graph::id_table_len(graph.n()) * 4;
     let e = Estimate {
         d: graph.d(),
         poses: graph.n(),

@@ -74,7 +74,9 @@ impl RamLayout {
             line: b.line_bytes,
             edge_scratch: b.edge_scratch.saturating_mul(edge),
             poses: b.max_vertices.saturating_mul(std::mem::size_of::<Pose>()),
-            reports: b.max_components.saturating_mul(std::mem::size_of::<Report>()),
+            reports: b
+                .max_components
+                .saturating_mul(std::mem::size_of::<Report>()),
         }
     }
 

@@ -543,11 +543,7 @@ fn solved_checks(
             ),
         }
     };
-    checks.push(per(
-        "rank",
-        &|c: &Report| c.rank as u64,
-        b.r_max as u64,
-    ));
+    checks.push(per("rank", &|c: &Report| c.rank as u64, b.r_max as u64));
     checks.push(per(
         "rtr_iterations",
         &|c: &Report| c.counters.rtr_iterations,
@@ -777,10 +773,26 @@ fn table(rows: &[Vec<String>]) -> String {
 /// The human report.
 pub fn text(source: &str, results: &[GraphResult], total_s: f64) -> String {
     let mut out = String::new();
-    let _ = writeln!(out, "firmware-sim: {} graph(s) from {source}\n", results.len());
+    let _ = writeln!(
+        out,
+        "firmware-sim: {} graph(s) from {source}\n",
+        results.len()
+    );
     let mut mem = vec![[
-        "memory", "d", "poses", "edges", "arena", "plan", "scratch", "needed", "high-water",
-        "plan/hw", "buffers", "stack", "stack hw", "allocs",
+        "memory",
+        "d",
+        "poses",
+        "edges",
+        "arena",
+        "plan",
+        "scratch",
+        "needed",
+        "high-water",
+        "plan/hw",
+        "buffers",
+        "stack",
+        "stack hw",
+        "allocs",
     ]
     .map(String::from)
     .to_vec()];
@@ -868,8 +880,19 @@ pub fn text(source: &str, results: &[GraphResult], total_s: f64) -> String {
                 verdict,
             ]);
         } else {
-            res.push(vec![g.name.clone(), g.outcome.into(), "-".into(), "-".into(), "-".into(),
-                "-".into(), "-".into(), "-".into(), "-".into(), format!("{:.3}", g.wall_s), verdict]);
+            res.push(vec![
+                g.name.clone(),
+                g.outcome.into(),
+                "-".into(),
+                "-".into(),
+                "-".into(),
+                "-".into(),
+                "-".into(),
+                "-".into(),
+                "-".into(),
+                format!("{:.3}", g.wall_s),
+                verdict,
+            ]);
         }
     }
     out.push_str(&table(&mem));
@@ -888,7 +911,12 @@ pub fn text(source: &str, results: &[GraphResult], total_s: f64) -> String {
     let failed: Vec<&GraphResult> = results.iter().filter(|g| !g.pass).collect();
     let warned: Vec<(&GraphResult, &Check)> = results
         .iter()
-        .flat_map(|g| g.checks.iter().filter(|c| !c.ok && !c.fatal).map(move |c| (g, c)))
+        .flat_map(|g| {
+            g.checks
+                .iter()
+                .filter(|c| !c.ok && !c.fatal)
+                .map(move |c| (g, c))
+        })
         .collect();
     for (g, c) in &warned {
         let _ = writeln!(out, "warning: {}: {}: {}", g.name, c.name, c.detail);
@@ -903,7 +931,11 @@ pub fn text(source: &str, results: &[GraphResult], total_s: f64) -> String {
         "\n{} of {} graph(s) passed in {total_s:.2} s{}",
         results.len() - failed.len(),
         results.len(),
-        if failed.is_empty() { "" } else { "; see FAIL lines" }
+        if failed.is_empty() {
+            ""
+        } else {
+            "; see FAIL lines"
+        }
     );
     out
 }
