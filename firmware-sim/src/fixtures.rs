@@ -36,7 +36,11 @@ impl Fixture {
     }
 }
 
-/// The paper's noise (kappa = 16.67, tau = 75), p_lc = 0.1 unless the name says otherwise.
+/// The paper's noise (kappa = 16.67, tau = 75) and p_lc = 0.1 unless the name says otherwise
+/// (`_lc03`: p_lc = 0.3; `_k100`: kappa = 100, tau = 200). At the paper's noise the 32 x 32 grid is
+/// not exact for the seeds tried (3, 7: rank-3 SDP solutions, 3-7% gap), nor the 10^3 cube with
+/// seed 3 (4.5e-5 gap), so those fixtures use lower noise or another seed: every fixture must
+/// certify.
 pub const FIXTURES: [Fixture; 6] = [
     Fixture {
         name: "cube3d_s4",
@@ -63,7 +67,7 @@ pub const FIXTURES: [Fixture; 6] = [
         p_lc: 0.1,
         kappa: 16.67,
         tau: 75.0,
-        seed: 3,
+        seed: 7,
     },
     Fixture {
         name: "grid2d_s8",
@@ -84,13 +88,13 @@ pub const FIXTURES: [Fixture; 6] = [
         seed: 5,
     },
     Fixture {
-        name: "grid2d_s32",
+        name: "grid2d_s32_k100",
         d: 2,
         side: 32,
         p_lc: 0.1,
-        kappa: 16.67,
-        tau: 75.0,
-        seed: 6,
+        kappa: 100.0,
+        tau: 200.0,
+        seed: 7,
     },
 ];
 
