@@ -30,7 +30,9 @@ pub enum ShiftTest {
     },
 }
 
-/// Try one shift: fill the explicit certificate with Lambda and eta, factor, report.
+/// Try one shift: fill the explicit certificate with Lambda and eta, factor, report. The rounding
+/// floor costs about one more factorization; with `with_floor = false` it is reported as 0.
+#[allow(clippy::too_many_arguments)]
 pub fn test_shift(
     factor: &mut Factor<'_>,
     d: usize,
@@ -38,25 +40,40 @@ pub fn test_shift(
     edges: &[crate::graph::Edge],
     lambda: &[f64],
     eta: f64,
+    with_floor: bool,
 ) -> Result<ShiftTest, SparseError> {
     fill_certificate(&factor.pattern, d, n, edges, lambda, eta, factor.values);
     match factor.factor() {
         Ok(()) => Ok(ShiftTest::Proven {
             eta,
-            floor: rounding_floor(factor),
+            floor: if with_floor {
+                rounding_floor(factor, d, n, edges, lambda, eta)
+            } else {
+                0.0
+            },
         }),
         Err(SparseError::NotPositiveDefinite { column }) => Ok(ShiftTest::Failed { column }),
         Err(e) => Err(e),
     }
 }
 
-/// Backward-error bound of a successful LDL^T in floating point (Higham, Thm 10.3 adapted):
-/// A + dA = L D L^T with |dA| <= gamma_c |L||D||L^T|, c the longest column of L plus one, so
-/// ||dA||_2 <= gamma_c max_i (|L||D||L^T| 1)_i. This bounds the rounding of the factorization of
-/// the assembled matrix; see the module notes for what it does not cover.
-/// The same bound covers the rounding in assembling the entries (|A| <= |L||D||L^T|), hence the 2.
-pub fn rounding_floor(factor: &mut Factor<'_>) -> f64 {
-    factor.backward_error_bound()
+/// Floating-point floor of a successful shift test: lambda_min of the exactly assembled matrix is at
+/// least minus (the factorization's error bound + the assembly's error bound).
+///
+/// The factorization part is min(a priori: |dA| <= gamma_c |L||D||L^T| componentwise, Higham
+/// Thm 10.3 with per-row inner-product lengths; a posteriori: the computed residual C - L D L^T in
+/// double-double), since L D L^T with D > 0 is exactly positive semidefinite. Not covered: the
+/// amplification of a perturbation of the translational block through the Schur complement.
+pub fn rounding_floor(
+    factor: &mut Factor<'_>,
+    d: usize,
+    n: usize,
+    edges: &[crate::graph::Edge],
+    lambda: &[f64],
+    eta: f64,
+) -> f64 {
+    let fact = factor.backward_error_bound();
+    fact + factor.assembly_error_bound(d, n, edges, lambda, eta)
 }
 
 /// Memory of [`min_eigenpair`]: seven vectors of dn.

@@ -11,7 +11,7 @@ use crate::matrices::{
     build_pattern, kind_dim, pattern_bound, pattern_req, FactorSizes, Kind, MatrixError,
 };
 use crate::solver::{Options, SolveError};
-use crate::sparse::{solve_req, NumericCholesky, SymbolicCholesky};
+use crate::sparse::{NumericCholesky, SymbolicCholesky};
 use crate::trust_region::RtrScratch;
 use crate::workspace::{Arena, OutOfMemory, Req};
 
@@ -210,7 +210,7 @@ fn plan_factor(
         symbolic,
         analysis: SymbolicCholesky::total_req(dim, nnz_a),
         numeric,
-        work: Req::f64s(solve_req(dim, max_rhs).f64s.max(2 * dim)),
+        work: Req::f64s(crate::matrices::Factor::work_len(dim, max_rhs, n)).and(Req::idx(2 * dim)),
     })
 }
 

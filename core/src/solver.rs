@@ -594,8 +594,11 @@ fn best_bound(
     let mut proven: Option<(f64, f64)> = None;
     let try_eta =
         |eta: f64, ctx: &mut StairCtx<'_, '_>| -> Result<Option<(f64, f64)>, SolveError> {
-            match test_shift(ctx.cert, d, n, edges, ctx.lambda, eta).map_err(SolveError::Sparse)? {
-                ShiftTest::Proven { eta, floor } => Ok(Some((eta + floor, floor))),
+            // Success only (the floor is computed once, for the final shift, below).
+            match test_shift(ctx.cert, d, n, edges, ctx.lambda, eta, false)
+                .map_err(SolveError::Sparse)?
+            {
+                ShiftTest::Proven { eta, .. } => Ok(Some((eta, 0.0))),
                 ShiftTest::Failed { .. } => Ok(None),
             }
         };
@@ -644,10 +647,31 @@ fn best_bound(
             }
         }
     }
-    Ok(match proven {
-        Some((pe, floor)) => (sdp_value - pe * dn, pe, floor),
-        None => (f64::NEG_INFINITY, f64::INFINITY, 0.0),
-    })
+    // Refactor at the smallest successful shift (deterministic: it succeeds again) and add the
+    // floating-point floor of that factorization.
+    let Some((eta, _)) = proven else {
+        return Ok((f64::NEG_INFINITY, f64::INFINITY, 0.0));
+    };
+    let ShiftTest::Proven { eta, floor } =
+        test_shift(ctx.cert, d, n, edges, ctx.lambda, eta, true).map_err(SolveError::Sparse)?
+    else {
+        return Ok((f64::NEG_INFINITY, f64::INFINITY, 0.0));
+    };
+    let mut best = (eta + floor, floor);
+    // If the floor pushed the bound past the budget, try once more with the floor taken off the
+    // shift (the floor hardly depends on the shift).
+    let room = 0.9 * allowed - (cost - sdp_value).max(0.0);
+    let eta2 = room / dn - 1.1 * floor;
+    if verified && best.0 * dn > room && eta2 > 0.0 && eta2 < eta {
+        if let ShiftTest::Proven { eta, floor } =
+            test_shift(ctx.cert, d, n, edges, ctx.lambda, eta2, true).map_err(SolveError::Sparse)?
+        {
+            if eta + floor < best.0 {
+                best = (eta + floor, floor);
+            }
+        }
+    }
+    Ok((sdp_value - best.0 * dn, best.0, best.1))
 }
 
 /// Solve every connected component of `graph` independently (each with its own gauge).

@@ -112,7 +112,7 @@ mod tests {
 
     #[test]
     fn counts_only_inside_the_window() {
-        let outside = vec![1u8; 100];
+        let outside = [1u8; 100];
         let (v, stats) = count(|| {
             let v = vec![0u64; 10];
             std::hint::black_box(&v);

@@ -158,6 +158,8 @@ pub struct Expect {
 /// One graph to run.
 #[derive(Clone, Debug)]
 pub struct GraphSpec {
+    /// Position among the file's `[[graph]]` tables (0-based).
+    pub index: usize,
     /// Short name.
     pub name: String,
     /// The `file` value as written.
@@ -273,7 +275,8 @@ pub fn parse(
             None => base.join(&file_value),
         };
         let name = g.name.clone().unwrap_or_else(|| {
-            Path::new(&file_value)
+            let plain = file_value.strip_prefix("dataset:").unwrap_or(&file_value);
+            Path::new(plain)
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_else(|| file_value.clone())
@@ -383,6 +386,7 @@ pub fn parse(
             )?,
         };
         out.push(GraphSpec {
+            index: k,
             name,
             file: file_value,
             path,
@@ -391,6 +395,47 @@ pub fn parse(
         });
     }
     Ok(out)
+}
+
+/// Budget text with the golden lines of some graphs replaced: `goldens` holds (graph index, cost,
+/// status). Existing `golden_cost` / `golden_status` lines of those graphs are dropped and new ones
+/// written right after their `file = ...` line; everything else (comments included) is kept.
+pub fn rewrite_goldens(text: &str, goldens: &[(usize, f64, &str)]) -> String {
+    let mut out = String::with_capacity(text.len() + 64 * goldens.len());
+    let mut graph: Option<usize> = None;
+    let is_key = |line: &str, key: &str| {
+        line.trim_start()
+            .strip_prefix(key)
+            .is_some_and(|rest| rest.trim_start().starts_with('='))
+    };
+    for line in text.split_inclusive('\n') {
+        let trimmed = line.trim();
+        if trimmed.starts_with('[') {
+            graph = if trimmed.starts_with("[[graph]]") {
+                Some(graph.map_or(0, |g| g + 1))
+            } else {
+                None
+            };
+        }
+        let golden = graph.and_then(|g| goldens.iter().find(|x| x.0 == g));
+        if let Some(&(_, cost, status)) = golden {
+            if is_key(line, "golden_cost") || is_key(line, "golden_status") {
+                continue;
+            }
+            out.push_str(line);
+            if is_key(line, "file") {
+                if !line.ends_with('\n') {
+                    out.push('\n');
+                }
+                out.push_str(&format!(
+                    "golden_cost = {cost:?}\ngolden_status = \"{status}\"\n"
+                ));
+            }
+        } else {
+            out.push_str(line);
+        }
+    }
+    out
 }
 
 #[cfg(test)]
@@ -431,6 +476,22 @@ r_max = 5
         assert_eq!(specs[1].budget.hvps, 50);
         assert_eq!(specs[1].budget.r0(), 5);
         assert_eq!(specs[1].budget.eig_iterations, 1000);
+    }
+
+    #[test]
+    fn goldens_are_rewritten_in_place() {
+        let text =
+            "# keep\n[defaults]\narena_bytes = 1\n[[graph]]\nfile = \"a\"\ngolden_cost = 1.0\n\
+                    # note\n[[graph]]\nfile = \"b\"\n";
+        let new = rewrite_goldens(text, &[(0, 2.5, "globally_optimal"), (1, 0.1, "x")]);
+        assert_eq!(
+            new,
+            "# keep\n[defaults]\narena_bytes = 1\n[[graph]]\nfile = \"a\"\ngolden_cost = 2.5\n\
+             golden_status = \"globally_optimal\"\n# note\n[[graph]]\nfile = \"b\"\n\
+             golden_cost = 0.1\ngolden_status = \"x\"\n"
+        );
+        let same = rewrite_goldens(text, &[]);
+        assert_eq!(same, text);
     }
 
     #[test]

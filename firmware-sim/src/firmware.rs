@@ -234,6 +234,8 @@ pub struct Solved {
 }
 
 /// How far the firmware got.
+// Boxing the large variant would allocate inside the counting window; the value is moved once.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug)]
 pub enum Outcome {
     /// The graph buffers could not be set up.
@@ -281,6 +283,8 @@ pub struct Run {
     pub streamed: usize,
     /// Wall seconds of the window (read, plan, solve).
     pub wall_s: f64,
+    /// The same, per phase.
+    pub phases: Phases,
 }
 
 /// Solver options for a budget: the solver's defaults with the budget's limits as hard limits.
@@ -300,8 +304,25 @@ pub fn options(b: &Budget) -> Options {
     o
 }
 
+/// Wall seconds per phase of the firmware.
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+pub struct Phases {
+    /// Streaming the graph in (read and finish).
+    pub read_s: f64,
+    /// Planning.
+    pub plan_s: f64,
+    /// Solving.
+    pub solve_s: f64,
+}
+
 /// The firmware's main: stream, plan, solve. Runs inside the counting window; allocates nothing.
-fn firmware(ram: &mut Ram, flash: &[u8], opts: &Options) -> (Outcome, u64, usize) {
+fn firmware(
+    ram: &mut Ram,
+    flash: &[u8],
+    opts: &Options,
+    phases: &mut Phases,
+) -> (Outcome, u64, usize) {
+    let t0 = Instant::now();
     let Ram {
         arena,
         edges,
@@ -335,6 +356,8 @@ fn firmware(ram: &mut Ram, flash: &[u8], opts: &Options) -> (Outcome, u64, usize
         summary,
     };
     let done = |o: Outcome| (o, calls, streamed);
+    let t1 = Instant::now();
+    phases.read_s = (t1 - t0).as_secs_f64();
 
     // Plan in the arena (the planner's scratch is the same memory the solve will use).
     let scratch_req = Plan::scratch_req(info.d, info.n, info.m);
@@ -352,6 +375,9 @@ fn firmware(ram: &mut Ram, flash: &[u8], opts: &Options) -> (Outcome, u64, usize
         }
     };
 
+    let t2 = Instant::now();
+    phases.plan_s = (t2 - t1).as_secs_f64();
+
     // Solve in the same arena, split in the plan's proportions.
     let Some((f, i)) = split(arena, plan.total) else {
         return done(Outcome::DoesNotFit {
@@ -368,7 +394,7 @@ fn firmware(ram: &mut Ram, flash: &[u8], opts: &Options) -> (Outcome, u64, usize
     let es = plan.edge_scratch.min(edge_scratch.len());
     let out = poses.get_mut(..info.n).unwrap_or(&mut []);
     let mut clock = InstantClock::new();
-    match solve_timed(
+    let solved = solve_timed(
         &graph,
         opts,
         &mut ws,
@@ -376,7 +402,9 @@ fn firmware(ram: &mut Ram, flash: &[u8], opts: &Options) -> (Outcome, u64, usize
         out,
         reports,
         &mut clock,
-    ) {
+    );
+    phases.solve_s = t2.elapsed().as_secs_f64();
+    match solved {
         Ok((report, components)) => done(Outcome::Solved(Solved {
             info,
             plan,
@@ -400,12 +428,13 @@ pub fn run(budget: &Budget, flash: &[u8]) -> Result<Run, String> {
     let ((result, allocs), stack) = stack::run_measured(budget.stack_bytes, move || {
         alloc_count::count(move || {
             let t0 = Instant::now();
-            let r = firmware(ram_ref, flash, &opts);
-            (r, t0.elapsed().as_secs_f64())
+            let mut phases = Phases::default();
+            let r = firmware(ram_ref, flash, &opts, &mut phases);
+            (r, t0.elapsed().as_secs_f64(), phases)
         })
     })
     .map_err(|e| format!("cannot start the simulated firmware thread: {e}"))?;
-    let ((outcome, source_calls, streamed), wall_s) = result;
+    let ((outcome, source_calls, streamed), wall_s, phases) = result;
     let components = match &outcome {
         Outcome::Solved(s) => ram.reports[..s.components.min(ram.reports.len())].to_vec(),
         _ => Vec::new(),
@@ -419,5 +448,6 @@ pub fn run(budget: &Budget, flash: &[u8]) -> Result<Run, String> {
         source_calls,
         streamed,
         wall_s,
+        phases,
     })
 }

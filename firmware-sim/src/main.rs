@@ -78,6 +78,10 @@ struct RunArgs {
     /// Print one JSON object instead of tables.
     #[arg(long)]
     json: bool,
+    /// Re-record the goldens (cost and status of every solved graph) into the budget file given
+    /// with --budget, keeping everything else; the golden checks of this run are then ignored.
+    #[arg(long, requires = "budget")]
+    write_goldens: bool,
 }
 
 #[derive(Args, Debug)]
@@ -204,7 +208,10 @@ fn run(args: &RunArgs) -> Result<(String, u8), Setup> {
         results.push(report::build(s, r));
     }
     let total = t0.elapsed().as_secs_f64();
-    let pass = results.iter().all(|g| g.pass);
+    let mut pass = results.iter().all(|g| g.pass);
+    if args.write_goldens {
+        pass = write_goldens(args, &specs, &results)?;
+    }
     let text = if args.json {
         let v = report::json(&source, &results, total);
         format!(
@@ -215,6 +222,39 @@ fn run(args: &RunArgs) -> Result<(String, u8), Setup> {
         report::text(&source, &results, total)
     };
     Ok((text, if pass { 0 } else { EXIT_CHECK_FAILED }))
+}
+
+/// Write the goldens of the solved graphs into the budget file; whether every other check passed.
+fn write_goldens(
+    args: &RunArgs,
+    specs: &[budget::GraphSpec],
+    results: &[report::GraphResult],
+) -> Result<bool, Setup> {
+    let path = args
+        .budget
+        .as_ref()
+        .ok_or_else(|| Setup("--write-goldens needs --budget FILE".into()))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Setup(format!("{}: cannot read: {e}", path.display())))?;
+    let goldens: Vec<(usize, f64, &str)> = specs
+        .iter()
+        .zip(results)
+        .filter_map(|(s, g)| g.result.as_ref().map(|r| (s.index, r.cost, r.status)))
+        .collect();
+    let new = budget::rewrite_goldens(&text, &goldens);
+    std::fs::write(path, new)
+        .map_err(|e| Setup(format!("{}: cannot write: {e}", path.display())))?;
+    let _ = writeln!(
+        std::io::stderr(),
+        "firmware-sim: goldens of {} graph(s) written to {}",
+        goldens.len(),
+        path.display()
+    );
+    Ok(results.iter().all(|g| {
+        g.checks
+            .iter()
+            .all(|c| c.ok || !c.fatal || c.name.starts_with("golden_"))
+    }))
 }
 
 fn bytes_h(b: usize) -> String {
@@ -252,6 +292,11 @@ fn estimate_text(e: &capacity::Estimate, exact: bool) -> String {
     s
 }
 
+const SYNTHETIC_NOTE: &str = "Capacity plan (estimate): a synthetic graph shaped like the cube \
+    generator's (odometry along a lattice path plus loop closures between lattice neighbours). \
+    Fill-in depends on the graph's structure: graphs of other shapes may need more or less; plan \
+    with --file for an exact figure.\n";
+
 fn plan(a: &PlanArgs) -> Result<(String, u8), Setup> {
     let mut out = String::new();
     let mut json = serde_json::Map::new();
@@ -286,10 +331,7 @@ fn plan(a: &PlanArgs) -> Result<(String, u8), Setup> {
             Some(n) => {
                 let m = a.edges.unwrap_or_else(|| capacity::edges_for(n, ratio));
                 let e = capacity::estimate_synthetic(d, n, m, a.r_max).map_err(Setup)?;
-                out += "Capacity plan (estimate): a synthetic graph of this size shaped like the cube \
-                        generator's (odometry along a lattice path plus loop closures between lattice \
-                        neighbours). Fill-in depends on the graph's structure: graphs of other shapes \
-                        may need more or less; plan with --file for an exact figure.\n";
+                out += SYNTHETIC_NOTE;
                 if e.edges < m {
                     out += &format!(
                         "note: the lattice has room for only {} edges; planned with those\n",
@@ -299,7 +341,10 @@ fn plan(a: &PlanArgs) -> Result<(String, u8), Setup> {
                 out += &estimate_text(&e, false);
                 Some(e)
             }
-            None if a.arena.is_some() => None,
+            None if a.arena.is_some() => {
+                out += SYNTHETIC_NOTE;
+                None
+            }
             None => return Err(Setup("plan needs --poses N (with --d) or --file".into())),
         };
         (e, d, ratio)

@@ -12,7 +12,7 @@ use sesync_std::{describe_graph, describe_parse};
 
 use crate::alloc_count::AllocStats;
 use crate::budget::{Budget, GraphSpec};
-use crate::firmware::{arena_bytes_for, Outcome, RamLayout, Run};
+use crate::firmware::{arena_bytes_for, GraphInfo, Outcome, Phases, RamLayout, Run};
 use crate::source::DEFAULT_CHUNK;
 
 /// The plan may exceed the measured high-water mark by at most this fraction.
@@ -249,6 +249,25 @@ pub struct GraphResult {
     pub pass: bool,
     /// Wall seconds of the firmware window (read, plan, solve).
     pub wall_s: f64,
+    /// The same per phase.
+    pub phases: Phases,
+    /// What the streaming reader saw.
+    pub stream: Option<StreamReport>,
+}
+
+/// The reader's line counts.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct StreamReport {
+    /// Lines.
+    pub lines: usize,
+    /// Edge lines stored.
+    pub edge_lines: usize,
+    /// Vertex lines (initial guesses; not stored by this firmware).
+    pub vertex_lines: usize,
+    /// Blank lines.
+    pub blank_lines: usize,
+    /// Comment lines.
+    pub comment_lines: usize,
 }
 
 fn lim(x: u64) -> Option<u64> {
@@ -284,11 +303,6 @@ fn does_not_fit(what: &str, needed: usize, arena: usize) -> String {
     )
 }
 
-fn timings_ms(r: &Report) -> f64 {
-    let t = r.timings;
-    (t.init_us + t.optimize_us + t.verify_us + t.round_us) as f64 * 1e-3
-}
-
 /// Build the report of one graph and run its checks.
 pub fn build(spec: &GraphSpec, run: Result<Run, String>) -> GraphResult {
     let b = &spec.budget;
@@ -320,6 +334,8 @@ pub fn build(spec: &GraphSpec, run: Result<Run, String>) -> GraphResult {
         checks: Vec::new(),
         pass: false,
         wall_s: 0.0,
+        phases: Phases::default(),
+        stream: None,
     };
     let run = match run {
         Ok(r) => r,
@@ -345,6 +361,7 @@ pub fn build(spec: &GraphSpec, run: Result<Run, String>) -> GraphResult {
     m.source_reads = run.source_calls;
     m.source_bytes = run.streamed;
     g.wall_s = run.wall_s;
+    g.phases = run.phases;
 
     let mut checks = Vec::new();
     let fatal = |name, ok, detail: String| Check {
@@ -388,10 +405,18 @@ pub fn build(spec: &GraphSpec, run: Result<Run, String>) -> GraphResult {
         g.memory.nnz_l = Some(plan.factors.map(|f| f.sizes.nnz_l));
         g.components = Some(plan.components);
     };
-    let info_fields = |g: &mut GraphResult, d: usize, n: usize, e: usize| {
-        g.d = Some(d);
-        g.poses = Some(n);
-        g.edges = Some(e);
+    let info_fields = |g: &mut GraphResult, info: &GraphInfo| {
+        g.d = Some(info.d);
+        g.poses = Some(info.n);
+        g.edges = Some(info.m);
+        let s = info.summary;
+        g.stream = Some(StreamReport {
+            lines: s.lines,
+            edge_lines: s.edges,
+            vertex_lines: s.vertices,
+            blank_lines: s.blank,
+            comment_lines: s.comments,
+        });
     };
     let mut solved = None;
     match run.outcome {
@@ -408,7 +433,7 @@ pub fn build(spec: &GraphSpec, run: Result<Run, String>) -> GraphResult {
             g.error = Some(describe_graph(&e));
         }
         Outcome::ScratchDoesNotFit { info, needed } => {
-            info_fields(&mut g, info.d, info.n, info.m);
+            info_fields(&mut g, &info);
             g.outcome = "does_not_fit";
             g.error = Some(does_not_fit(
                 "the planner's scratch",
@@ -417,7 +442,7 @@ pub fn build(spec: &GraphSpec, run: Result<Run, String>) -> GraphResult {
             ));
         }
         Outcome::Plan { info, error } => {
-            info_fields(&mut g, info.d, info.n, info.m);
+            info_fields(&mut g, &info);
             g.outcome = "plan_error";
             g.error = Some(match error {
                 sesync_core::solver::SolveError::OutOfMemory(o) if o.buffer == Buffer::Edges => {
@@ -435,7 +460,7 @@ pub fn build(spec: &GraphSpec, run: Result<Run, String>) -> GraphResult {
             plan,
             scratch_high_water,
         } => {
-            info_fields(&mut g, info.d, info.n, info.m);
+            info_fields(&mut g, &info);
             plan_fields(&mut g, &plan, Some(scratch_high_water));
             g.outcome = "does_not_fit";
             g.error = Some(does_not_fit(
@@ -445,13 +470,13 @@ pub fn build(spec: &GraphSpec, run: Result<Run, String>) -> GraphResult {
             ));
         }
         Outcome::Solve { info, plan, error } => {
-            info_fields(&mut g, info.d, info.n, info.m);
+            info_fields(&mut g, &info);
             plan_fields(&mut g, &plan, None);
             g.outcome = "solve_error";
             g.error = Some(describe_solve_error(&error));
         }
         Outcome::Solved(s) => {
-            info_fields(&mut g, s.info.d, s.info.n, s.info.m);
+            info_fields(&mut g, &s.info);
             plan_fields(&mut g, &s.plan, Some(s.scratch_high_water));
             g.outcome = "solved";
             g.components = Some(s.components);
@@ -464,7 +489,15 @@ pub fn build(spec: &GraphSpec, run: Result<Run, String>) -> GraphResult {
         checks.push(fatal("solved", false, e.clone()));
     }
     if let Some(s) = solved {
-        solved_checks(&mut g, &mut checks, spec, b, &s, &run.components);
+        solved_checks(
+            &mut g,
+            &mut checks,
+            spec,
+            b,
+            &s,
+            &run.components,
+            &run.phases,
+        );
     }
     g.pass = checks.iter().all(|c| c.ok || !c.fatal);
     g.checks = checks;
@@ -478,6 +511,7 @@ fn solved_checks(
     b: &Budget,
     s: &crate::firmware::Solved,
     components: &[Report],
+    phases: &Phases,
 ) {
     let fatal = |name, ok, detail: String| Check {
         name,
@@ -560,15 +594,20 @@ fn solved_checks(
         &|c: &Report| c.counters.eig_iterations,
         b.eig_iterations,
     ));
-    let worst_ms = components.iter().map(timings_ms).fold(0.0, f64::max);
+    // Wall time of the whole solve call (the solver's phase timings leave out some work, e.g. the
+    // polishing rounds), against the per-component budget times the number of components.
+    let solve_ms = phases.solve_s * 1e3;
+    let allowed = b.time_ms.saturating_mul(s.components.max(1) as u64);
     checks.push(Check {
         name: "time",
-        ok: b.time_ms == u64::MAX || worst_ms <= b.time_ms as f64,
+        ok: b.time_ms == u64::MAX || solve_ms <= allowed as f64,
         // The solver checks the clock between iterations, and rounding and verification finish
         // after it: wall time can overshoot by one iteration plus those. Reported, not fatal.
         fatal: false,
         detail: format!(
-            "{worst_ms:.1} ms (worst component) <= {} ms (checked between iterations; not fatal)",
+            "solve {solve_ms:.1} ms <= {} ms ({} per component; checked by the solver between \
+             iterations, so it can overshoot; not fatal)",
+            fmt_lim(lim(allowed)),
             fmt_lim(lim(b.time_ms))
         ),
     });
@@ -596,7 +635,7 @@ fn solved_checks(
         },
         eig_per_escape: b.eig_per_escape(),
         time_ms: Counter {
-            used: timings_ms(r).round() as u64,
+            used: solve_ms.round() as u64,
             budget: lim(b.time_ms),
         },
         staircase_levels: c.staircase_levels,

@@ -8,11 +8,6 @@ use sesync_std::solve::solve_graph;
 use sesync_std::{read_graph, ReadOptions};
 use sesync_tests::datasets_dir;
 
-/// Datasets whose certificate currently stops at the floating-point floor of the factorization
-/// (large kappa relative to the cost): the relaxation is proven solved and the estimate attains
-/// F(Y), but the provable relative gap is 1.6e-6 .. 3e-4, above the 1e-6 tolerance. See README.
-const FLOOR_LIMITED: [&str; 3] = ["CSAIL.g2o", "kitti_00.g2o", "parking-garage.g2o"];
-
 #[test]
 fn datasets_are_solved_and_match_reference_values() {
     let Some(dir) = datasets_dir() else {
@@ -67,17 +62,13 @@ fn datasets_are_solved_and_match_reference_values() {
             );
             assert!(rel_diff <= 1e-6, "{file}: worse than the reference");
         }
-        if FLOOR_LIMITED.contains(&file) {
-            assert_eq!(r.status, Status::GapAboveTolerance, "{file}");
-            assert!(r.relative_gap < 1e-3);
-        } else {
-            assert!(
-                r.certified,
-                "{file}: not certified ({:?}, gap {:e})",
-                r.status, r.relative_gap
-            );
-            assert!(r.relative_gap <= 1e-6);
-        }
+        assert!(
+            r.certified,
+            "{file}: not certified ({:?}, gap {:e})",
+            r.status, r.relative_gap
+        );
+        assert_eq!(r.status, Status::GloballyOptimal);
+        assert!(r.relative_gap <= 1e-6);
         // The plan is exact: the workspace high-water mark equals it.
         assert_eq!(
             sol.high_water, sol.plan.total,

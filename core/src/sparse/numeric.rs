@@ -218,8 +218,132 @@ impl<'a> NumericCholesky<'a> {
         self.n
     }
 
+    /// A posteriori residual of the last successful factorization: for every row i of
+    /// R = C - L D L^T (C = P A P^T as factored), `row_sums[i] = sum_j |R_ij|` on the filled pattern.
+    ///
+    /// L D L^T with D > 0 is positive semidefinite exactly, so lambda_min(C) >= -max_i row_sums[i]
+    /// (Gershgorin for the symmetric R). Products and sums run in double-double arithmetic
+    /// (error-free TwoProd/TwoSum), so the computed R is exact up to `8 u^2 (|L||D||L^T|)_ij`; the
+    /// caller adds that term. Scratch: `xl` and `row_sums` of n entries, `seen` of n indices.
+    pub fn residual_row_sums(
+        &mut self,
+        sym: &SymbolicCholesky<'_>,
+        xl: &mut [f64],
+        row_sums: &mut [f64],
+        seen: &mut [u32],
+        list: &mut [u32],
+    ) -> Result<(), SparseError> {
+        self.check_symbolic(sym)?;
+        let n = self.n;
+        if !self.factored {
+            return Err(SparseError::NotFactored);
+        }
+        let shortest = xl.len().min(row_sums.len()).min(seen.len()).min(list.len());
+        if shortest < n {
+            return Err(SparseError::DimensionMismatch {
+                expected: n,
+                found: shortest,
+            });
+        }
+        let (xl, row_sums, seen, list) = (
+            &mut xl[..n],
+            &mut row_sums[..n],
+            &mut seen[..n],
+            &mut list[..n],
+        );
+        xl.fill(0.0);
+        row_sums.fill(0.0);
+        seen.fill(NONE);
+        self.y.fill(0.0);
+        self.mark.fill(NONE);
+        let l_col_ptr = sym.l_col_ptr();
+        let c = sym.permuted_pattern();
+        // Replay the up-looking order: when row k is processed, its entry in column j sits at the
+        // cursor l_next[j] (rows are appended to each column in increasing order).
+        self.l_next.copy_from_slice(&l_col_ptr[..n]);
+        for k in 0..n {
+            // row_pattern loads y = C[:, k] (upper part, rows <= k, no duplicates) while finding
+            // row k's pattern; negate it so that x = -C[:, k] + (L D L^T)[:, k] accumulates below.
+            let top = self.row_pattern(sym, k)?;
+            let mut touched_top = n;
+            for p in c.col_range(k) {
+                let i = c.row_idx[p] as usize;
+                if seen[i] != k as u32 {
+                    seen[i] = k as u32;
+                    self.y[i] = -self.y[i];
+                    touched_top -= 1;
+                    list[touched_top] = i as u32;
+                }
+            }
+            // x += sum over j in row k of L: L_kj D_j L[:, j] (rows <= k) and L_kj D_j e_j.
+            for idx in top..n {
+                let j = self.stack[idx] as usize;
+                let pk = self.l_next[j] as usize;
+                if pk >= l_col_ptr[j + 1] as usize || self.l_row_idx[pk] as usize != k {
+                    return Err(SparseError::Internal);
+                }
+                let (wh, wl) = two_prod(self.l_values[pk], self.d[j]);
+                let start = l_col_ptr[j] as usize;
+                for q in start..=pk {
+                    let i = self.l_row_idx[q] as usize;
+                    let lij = self.l_values[q];
+                    let (ph, pl) = two_prod(wh, lij);
+                    dd_add(&mut self.y[i], &mut xl[i], ph, pl + wl * lij);
+                    if seen[i] != k as u32 {
+                        seen[i] = k as u32;
+                        touched_top -= 1;
+                        list[touched_top] = i as u32;
+                    }
+                }
+                dd_add(&mut self.y[j], &mut xl[j], wh, wl);
+                if seen[j] != k as u32 {
+                    seen[j] = k as u32;
+                    touched_top -= 1;
+                    list[touched_top] = j as u32;
+                }
+                self.l_next[j] += 1;
+            }
+            dd_add(&mut self.y[k], &mut xl[k], self.d[k], 0.0);
+            if seen[k] != k as u32 {
+                seen[k] = k as u32;
+                touched_top -= 1;
+                list[touched_top] = k as u32;
+            }
+            // R_ik = -x_i; accumulate |R_ik| into both rows (R is symmetric).
+            for idx in touched_top..n {
+                let i = list[idx] as usize;
+                let r = libm::fabs(self.y[i] + xl[i]);
+                row_sums[i] += r;
+                if i != k {
+                    row_sums[k] += r;
+                }
+                self.y[i] = 0.0;
+                xl[i] = 0.0;
+            }
+        }
+        Ok(())
+    }
+
     /// Errors unless a row-major block of `nrhs` columns has exactly n rows.
     pub(super) fn check_block(&self, len: usize, nrhs: usize) -> Result<(), SparseError> {
         check_len(len, self.n.saturating_mul(nrhs))
     }
+}
+
+/// Error-free product: a * b = hi + lo exactly (fused multiply-add).
+#[inline]
+fn two_prod(a: f64, b: f64) -> (f64, f64) {
+    let hi = a * b;
+    (hi, libm::fma(a, b, -hi))
+}
+
+/// (hi, lo) += (bh, bl) in double-double arithmetic (TwoSum, then renormalize).
+#[inline]
+fn dd_add(hi: &mut f64, lo: &mut f64, bh: f64, bl: f64) {
+    let s = *hi + bh;
+    let bb = s - *hi;
+    let e = (*hi - (s - bb)) + (bh - bb) + *lo + bl;
+    let h = s + e;
+    *lo = e - (h - s);
+    *hi = h;
 }
