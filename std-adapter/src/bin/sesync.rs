@@ -289,7 +289,13 @@ fn gen_cube(args: &CubeArgs) -> Result<String, String> {
     if args.side < 2 {
         return Err("gen cube: --side must be at least 2".into());
     }
-    if !(args.p_lc >= 0.0 && args.p_lc <= 1.0) || !(args.kappa > 0.0) || !(args.tau > 0.0) {
+    // Written as positive ranges so that NaN fails them too.
+    let valid = (0.0..=1.0).contains(&args.p_lc)
+        && args.kappa.is_finite()
+        && args.kappa > 0.0
+        && args.tau.is_finite()
+        && args.tau > 0.0;
+    if !valid {
         return Err("gen cube: need 0 <= p_lc <= 1, kappa > 0, tau > 0".into());
     }
     let mut params = sesync_std::gen::CubeParams::new(d, args.side, args.seed);
