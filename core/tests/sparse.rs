@@ -850,15 +850,15 @@ fn residual_row_sums_match_dense_residual() {
             let pap = permuted(&m.a, sym.perm());
             let r = &pap - &l * d * l.transpose();
             let scale = pap.abs().max();
-            for i in 0..dim {
+            for (i, &ours) in rs.iter().enumerate() {
                 let dense_row: f64 = r.row(i).iter().map(|x| x.abs()).sum();
                 // Both are at roundoff level; ours is the more accurate (double-double).
                 assert!(
-                    rs[i] <= 64.0 * f64::EPSILON * scale * dim as f64,
+                    ours <= 64.0 * f64::EPSILON * scale * dim as f64,
                     "row {i}: {}",
-                    rs[i]
+                    ours
                 );
-                assert!((rs[i] - dense_row).abs() <= 64.0 * f64::EPSILON * scale * dim as f64);
+                assert!((ours - dense_row).abs() <= 64.0 * f64::EPSILON * scale * dim as f64);
             }
             // And a wrong factor is caught: the residual of L D L^T against 2 A is about |A|.
         });
