@@ -37,10 +37,10 @@ impl Fixture {
 }
 
 /// The paper's noise (kappa = 16.67, tau = 75) and p_lc = 0.1 unless the name says otherwise
-/// (`_lc03`: p_lc = 0.3; `_k100`: kappa = 100, tau = 200). At the paper's noise the 32 x 32 grid is
-/// not exact for the seeds tried (3, 7: rank-3 SDP solutions, 3-7% gap), nor the 10^3 cube with
-/// seed 3 (4.5e-5 gap), so those fixtures use lower noise or another seed: every fixture must
-/// certify.
+/// (`_lc03`: p_lc = 0.3; `_k100`: kappa = 100, tau = 200). At the paper's noise the 32 x 32 grid's
+/// relaxation is not exact for the seeds tried (3, 6, 7: SDP solutions of rank 3-4, gaps 0.5-7%),
+/// nor the 10^3 cube's with seed 3 (gap 4.5e-5), so those fixtures use lower noise or another
+/// seed: every fixture must certify.
 pub const FIXTURES: [Fixture; 6] = [
     Fixture {
         name: "cube3d_s4",

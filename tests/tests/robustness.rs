@@ -1,0 +1,145 @@
+//! Non-negotiable 2: no panic on any input. Graphs that pass validation but carry extreme numbers
+//! must come back as a result or a typed error, never a panic, and never a false certificate.
+
+use sesync_core::solver::{Options, SolveError};
+use sesync_core::trust_region::WorkLimits;
+use sesync_core::Graph;
+use sesync_std::solve::solve_graph;
+use sesync_tests::random::random_graph;
+
+fn check(name: &str, d: usize, n: usize, edges: &[sesync_core::Edge], opts: &Options) {
+    let g = match Graph::new(d, n, edges, &[], &[]) {
+        Ok(g) => g,
+        Err(e) => {
+            println!("{name}: rejected by validation: {e:?}");
+            return;
+        }
+    };
+    match solve_graph(&g, opts) {
+        Ok(sol) => {
+            let r = sol.report;
+            println!(
+                "{name}: {:?} cost {:e} lb {:e}",
+                r.status, r.cost, r.lower_bound
+            );
+            assert!(
+                !(r.lower_bound > r.cost * (1.0 + 1e-9) + 1e-9),
+                "{name}: bound above cost"
+            );
+            if r.certified {
+                assert!(r.cost.is_finite() && r.lower_bound.is_finite());
+            }
+        }
+        Err(e @ (SolveError::Numerical(_) | SolveError::Sparse(_) | SolveError::Graph(_))) => {
+            println!("{name}: typed error {e:?}");
+        }
+        Err(e) => panic!("{name}: unexpected error kind {e:?}"),
+    }
+}
+
+#[test]
+fn extreme_weights_and_translations_do_not_panic() {
+    for d in [2usize, 3] {
+        let base = random_graph(d, 10, 6, 10.0, 10.0, 5 + d as u64, true);
+        let variants: [(&str, f64, f64, f64); 7] = [
+            ("huge kappa", 1e300, 1.0, 1.0),
+            ("tiny kappa", 1e-300, 1.0, 1.0),
+            ("huge tau", 1.0, 1e300, 1.0),
+            ("tiny tau", 1.0, 1e-300, 1.0),
+            ("huge translations", 1.0, 1.0, 1e150),
+            ("tiny translations", 1.0, 1.0, 1e-300),
+            ("mixed scales", 1e150, 1e-150, 1e100),
+        ];
+        for (name, ks, ts, tr) in variants {
+            let mut edges = base.edges.clone();
+            for (k, e) in edges.iter_mut().enumerate() {
+                // Mix the scale in on alternate edges so the weights span many orders of magnitude.
+                if k % 2 == 0 {
+                    e.kappa *= ks;
+                    e.tau *= ts;
+                }
+                for x in e.t.iter_mut() {
+                    *x *= tr;
+                }
+            }
+            check(
+                &format!("d={d} {name}"),
+                d,
+                base.n,
+                &edges,
+                &Options::default(),
+            );
+        }
+    }
+}
+
+#[test]
+fn tiny_budgets_do_not_panic() {
+    let g = random_graph(3, 12, 8, 16.67, 75.0, 3, false);
+    for limits in [
+        WorkLimits {
+            rtr_iterations: 0,
+            ..WorkLimits::UNLIMITED
+        },
+        WorkLimits {
+            hvps: 0,
+            ..WorkLimits::UNLIMITED
+        },
+        WorkLimits {
+            cg_iterations: 1,
+            ..WorkLimits::UNLIMITED
+        },
+        WorkLimits {
+            time_us: 0,
+            ..WorkLimits::UNLIMITED
+        },
+    ] {
+        let opts = Options {
+            limits,
+            eig_max_iterations: 1,
+            ..Options::default()
+        };
+        let graph = g.graph();
+        let r = solve_graph(&graph, &opts)
+            .expect("a budget stop still returns an estimate")
+            .report;
+        assert!(r.counters.rtr_iterations <= limits.rtr_iterations);
+        assert!(r.counters.hvps <= limits.hvps);
+        assert!(r.counters.cg_iterations <= limits.cg_iterations);
+        assert!(r.cost.is_finite());
+    }
+}
+
+#[test]
+fn bad_options_are_typed_errors() {
+    let g = random_graph(2, 6, 3, 16.67, 75.0, 1, false);
+    let graph = g.graph();
+    for opts in [
+        Options {
+            r0: 1,
+            ..Options::default()
+        },
+        Options {
+            r_max: 99,
+            ..Options::default()
+        },
+        Options {
+            r0: 8,
+            r_max: 6,
+            ..Options::default()
+        },
+        Options {
+            eta: f64::NAN,
+            ..Options::default()
+        },
+        Options {
+            gap_tol: -1.0,
+            ..Options::default()
+        },
+    ] {
+        assert!(matches!(
+            solve_graph(&graph, &opts),
+            Err(SolveError::BadOptions(_))
+        ));
+    }
+}
