@@ -23,7 +23,9 @@ fn check(name: &str, d: usize, n: usize, edges: &[sesync_core::Edge], opts: &Opt
                 r.status, r.cost, r.lower_bound
             );
             assert!(
-                !(r.lower_bound > r.cost * (1.0 + 1e-9) + 1e-9),
+                r.lower_bound.is_nan()
+                    || r.lower_bound <= r.cost * (1.0 + 1e-9) + 1e-9
+                    || r.cost.is_nan(),
                 "{name}: bound above cost"
             );
             if r.certified {
