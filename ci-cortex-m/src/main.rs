@@ -17,12 +17,15 @@ fn main() -> ! {
         Ok(r) => {
             hprintln!(
                 "ci-cortex-m: ok: n={} m={} components={} arena high water={} f64 + {} idx; \
+                 certified SE-Sync solve: cost {:e}, workspace {} bytes (= plan); \
                  usize is {} bits; stack high water {} bytes",
                 r.n,
                 r.m,
                 r.components,
                 r.high_water.0,
                 r.high_water.1,
+                r.cost,
+                r.solve_bytes,
                 usize::BITS,
                 stack_high_water()
             );

@@ -8,7 +8,14 @@
 use core::hint::black_box;
 
 use sesync_core::graph::{connected_components, id_table_len, Edge, GraphStorage, Pose};
+use sesync_core::plan::Plan;
+use sesync_core::solver::{solve, Options};
 use sesync_core::workspace::{Arena, Req};
+
+/// f64 elements of the solve's workspace (the plan must fit; it is checked).
+const SOLVE_F64: usize = 6144;
+/// Index elements of the solve's workspace.
+const SOLVE_IDX: usize = 3072;
 
 /// Vertex capacity of the test graph.
 const N: usize = 8;
@@ -16,7 +23,7 @@ const N: usize = 8;
 const M: usize = 8;
 
 /// What the exercise measured.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Report {
     /// Poses in the finished graph.
     pub n: usize,
@@ -26,6 +33,10 @@ pub struct Report {
     pub components: usize,
     /// Arena high-water mark (f64 elements, index elements).
     pub high_water: (usize, usize),
+    /// Workspace bytes the plan asked for (and the solve used: they must agree).
+    pub solve_bytes: usize,
+    /// Objective (11) of the certified estimate (exact data: zero up to rounding).
+    pub cost: f64,
 }
 
 /// The step that gave an unexpected result.
@@ -45,6 +56,10 @@ pub enum Failure {
     Components,
     /// The arena handed out wrong memory or failed.
     Arena,
+    /// The plan failed or does not fit the static workspace.
+    Plan,
+    /// The solve failed, was not certified, or used other memory than planned.
+    Solve,
 }
 
 impl Failure {
@@ -150,10 +165,54 @@ pub fn run() -> Result<Report, Failure> {
         return Err(Failure::Arena);
     }
 
+    // The whole SE-Sync pipeline on this graph: plan, solve both components, certify. The data
+    // are exact (a closed square of quarter turns), so the estimate must be proven optimal.
+    let opts = Options::default();
+    let mut edge_scratch = [Edge {
+        i: 0,
+        j: 0,
+        r: [0.0; 9],
+        t: [0.0; 3],
+        kappa: 0.0,
+        tau: 0.0,
+    }; M];
+    let plan = {
+        let mut sf = [0f64; 2048];
+        let mut si = [0u32; 2048];
+        let mut scratch = Arena::new(&mut sf, &mut si);
+        Plan::compute(&graph, &opts, &mut scratch, &mut edge_scratch).map_err(|_| Failure::Plan)?
+    };
+    if plan.total.f64s > SOLVE_F64 || plan.total.idx > SOLVE_IDX {
+        return Err(Failure::Plan);
+    }
+    let mut wf = [0f64; SOLVE_F64];
+    let mut wi = [0u32; SOLVE_IDX];
+    let mut work = Arena::new(&mut wf, &mut wi);
+    let mut estimate = [Pose::IDENTITY; N];
+    let (rep, count) = solve(
+        &graph,
+        &opts,
+        &mut work,
+        &mut edge_scratch,
+        &mut estimate,
+        &mut [],
+    )
+    .map_err(|_| Failure::Solve)?;
+    if !rep.certified
+        || count != 2
+        || work.high_water() != plan.total
+        || rep.cost.is_nan()
+        || rep.cost >= 1e-9
+    {
+        return Err(Failure::Solve);
+    }
+
     Ok(black_box(Report {
         n,
         m,
         components,
         high_water: (hw.f64s, hw.idx),
+        solve_bytes: plan.bytes(),
+        cost: rep.cost,
     }))
 }

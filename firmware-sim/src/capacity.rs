@@ -17,8 +17,9 @@ use sesync_std::solve::describe_solve_error;
 use crate::budget::R0;
 use crate::firmware::arena_bytes_for;
 
-/// Largest pose count the search for "largest graph that fits" tries.
-pub const MAX_SEARCH_POSES: usize = 1 << 22;
+/// Largest pose count planned synthetically (and tried by the search for the largest graph that
+/// fits): planning a 3D lattice of 2^20 poses already takes about 1.4 GB and 8 s on the host.
+pub const MAX_SEARCH_POSES: usize = 1 << 20;
 
 /// Default edges per pose of the synthetic shape: the cube generator's expectation at p_lc = 0.1
 /// (about 1 + 0.1 (d - 1) edges per pose).
@@ -38,6 +39,11 @@ pub fn synthetic_edges(d: usize, n: usize, m: usize) -> Result<Vec<Edge>, String
     }
     if n < 2 {
         return Err("--poses must be at least 2".into());
+    }
+    if n > MAX_SEARCH_POSES {
+        return Err(format!(
+            "--poses {n}: synthetic plans go up to {MAX_SEARCH_POSES} poses (use --file for larger graphs)"
+        ));
     }
     if m < n - 1 {
         return Err(format!(
