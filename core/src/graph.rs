@@ -569,3 +569,47 @@ pub fn connected_components(
     }
     Ok(count)
 }
+
+/// Extract component `c` (labels from [`connected_components`]) with dense local numbering in
+/// increasing global order: `members[..nc]` maps local to global vertex, `edges_out[..mc]` receives
+/// the component's edges renumbered; returns (nc, mc). `local`, `members` need n entries and
+/// `edges_out` the component's edge count (m is always enough).
+pub fn extract_component(
+    g: &Graph<'_>,
+    label: &[u32],
+    c: u32,
+    local: &mut [u32],
+    members: &mut [u32],
+    edges_out: &mut [Edge],
+) -> Result<(usize, usize), GraphError> {
+    let n = g.n();
+    if label.len() < n || local.len() < n || members.len() < n {
+        return Err(GraphError::Capacity {
+            buffer: Buffer::Index,
+            capacity: label.len().min(local.len()).min(members.len()),
+        });
+    }
+    let mut nc = 0usize;
+    for k in 0..n {
+        if label[k] == c {
+            local[k] = nc as u32;
+            members[nc] = k as u32;
+            nc += 1;
+        }
+    }
+    let mut mc = 0usize;
+    for e in g.edges() {
+        if label[e.i as usize] == c {
+            let slot = edges_out.get_mut(mc).ok_or(GraphError::Capacity {
+                buffer: Buffer::Edges,
+                capacity: mc,
+            })?;
+            let mut le = *e;
+            le.i = local[e.i as usize];
+            le.j = local[e.j as usize];
+            *slot = le;
+            mc += 1;
+        }
+    }
+    Ok((nc, mc))
+}

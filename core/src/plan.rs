@@ -6,7 +6,7 @@
 //! checks that they do.
 
 use crate::error::{Buffer, GraphError};
-use crate::graph::{connected_components, Edge, Graph};
+use crate::graph::{connected_components, extract_component, Edge, Graph};
 use crate::matrices::{
     build_pattern, kind_dim, pattern_bound, pattern_req, FactorSizes, Kind, MatrixError,
 };
@@ -138,24 +138,8 @@ impl Plan {
         let mut worst = Req::EMPTY;
         let mut worst_n = 0usize;
         for c in 0..count as u32 {
-            let mut nc = 0usize;
-            for k in 0..n {
-                if label[k] == c {
-                    local[k] = nc as u32;
-                    members[nc] = k as u32;
-                    nc += 1;
-                }
-            }
-            let mut mc = 0usize;
-            for e in graph.edges() {
-                if label[e.i as usize] == c {
-                    let mut le = *e;
-                    le.i = local[e.i as usize];
-                    le.j = local[e.j as usize];
-                    edge_scratch[mc] = le;
-                    mc += 1;
-                }
-            }
+            let (nc, mc) = extract_component(graph, label, c, local, members, edge_scratch)
+                .map_err(SolveError::Graph)?;
             if mc == 0 {
                 continue;
             }

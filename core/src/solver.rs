@@ -7,7 +7,7 @@
 use crate::certificate::{test_shift, EigScratch, ShiftTest};
 use crate::chordal::{chordal_initialization, ChordalError};
 use crate::error::{Buffer, GraphError};
-use crate::graph::{connected_components, Edge, Graph, Pose};
+use crate::graph::{connected_components, extract_component, Edge, Graph, Pose};
 use crate::matrices::{
     connection_laplacian_norm_bound, fill_rotational, DataMatrices, Factor, FactorSizes, Kind,
     MatrixError,
@@ -767,25 +767,8 @@ fn solve_components(
     let members = arena.idx(n)?;
     let mut total: Option<Report> = None;
     for c in 0..count as u32 {
-        // Dense local numbering of the component's vertices, in increasing global order.
-        let mut nc = 0usize;
-        for k in 0..n {
-            if label[k] == c {
-                local[k] = nc as u32;
-                members[nc] = k as u32;
-                nc += 1;
-            }
-        }
-        let mut mc = 0usize;
-        for e in graph.edges() {
-            if label[e.i as usize] == c {
-                let mut le = *e;
-                le.i = local[e.i as usize];
-                le.j = local[e.j as usize];
-                edge_scratch[mc] = le;
-                mc += 1;
-            }
-        }
+        let (nc, mc) = extract_component(graph, label, c, local, members, edge_scratch)
+            .map_err(SolveError::Graph)?;
         if mc == 0 {
             // An isolated pose: nothing constrains it; it keeps the identity (its own gauge).
             poses[members[0] as usize] = Pose::identity(d);
