@@ -152,6 +152,15 @@ fn main() -> ExitCode {
 
 fn run(args: &RunArgs) -> Result<(String, u8), Setup> {
     let t0 = Instant::now();
+    // The zero-allocation proof is void unless the counting allocator really sees allocations.
+    let (_, probe) = alloc_count::count(|| std::hint::black_box(Vec::<u8>::with_capacity(16)));
+    if probe.allocs == 0 {
+        return Err(Setup(
+            "the counting allocator saw no allocation in its self-test: cannot prove that the \
+             core does not allocate"
+                .into(),
+        ));
+    }
     let datasets = args
         .datasets
         .clone()
