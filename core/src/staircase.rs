@@ -154,9 +154,20 @@ pub fn riemannian_staircase<P: Problem>(
                 last_theta,
             });
         }
-        let eig_budget = opts
-            .eig_max_iterations
-            .min(opts.limits.cg_iterations.saturating_sub(0));
+        // Per escape at most eig_max_iterations, and never past the global eigen-solver budget.
+        let eig_budget = opts.eig_max_iterations.min(
+            opts.limits
+                .eig_iterations
+                .saturating_sub(counters.eig_iterations),
+        );
+        if eig_budget == 0 {
+            return Ok(StairResult {
+                r,
+                end: StairEnd::Budget,
+                last_stop: res.stop,
+                last_theta,
+            });
+        }
         let eig = min_eigenpair(
             problem,
             ctx.lambda,

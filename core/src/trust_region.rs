@@ -105,6 +105,8 @@ pub struct WorkLimits {
     pub hvps: u64,
     /// tCG iterations in total.
     pub cg_iterations: u64,
+    /// Eigen-solver (LOBPCG) iterations in total, over all saddle escapes.
+    pub eig_iterations: u64,
     /// Wall time in microseconds on the caller's clock, per connected component (u64::MAX: none).
     pub time_us: u64,
 }
@@ -115,6 +117,7 @@ impl WorkLimits {
         rtr_iterations: u64::MAX,
         hvps: u64::MAX,
         cg_iterations: u64::MAX,
+        eig_iterations: u64::MAX,
         time_us: u64::MAX,
     };
 }

@@ -126,12 +126,6 @@ impl Budget {
     pub fn max_escapes(&self) -> u64 {
         (self.r_max - self.r0()) as u64
     }
-
-    /// Eigen-solver iterations per saddle escape, so that all escapes together stay within
-    /// `eig_iterations` (the core limits the eigen-solver per escape).
-    pub fn eig_per_escape(&self) -> u64 {
-        self.eig_iterations / self.max_escapes().max(1)
-    }
 }
 
 /// What a graph must achieve.

@@ -298,9 +298,9 @@ pub fn options(b: &Budget) -> Options {
         rtr_iterations: b.rtr_iterations,
         hvps: b.hvps,
         cg_iterations: b.cg_iterations,
+        eig_iterations: b.eig_iterations,
         time_us: b.time_ms.saturating_mul(1000),
     };
-    o.eig_max_iterations = b.eig_per_escape();
     o
 }
 

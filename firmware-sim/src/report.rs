@@ -130,8 +130,6 @@ pub struct WorkReport {
     pub cg_iterations: Counter,
     /// Eigen-solver iterations.
     pub eig_iterations: Counter,
-    /// Eigen-solver iterations allowed per saddle escape (the core's per-call limit).
-    pub eig_per_escape: u64,
     /// Wall time of the solve in milliseconds (the solver's phase timings).
     pub time_ms: Counter,
     /// Staircase levels visited.
@@ -633,7 +631,6 @@ fn solved_checks(
             used: c.eig_iterations,
             budget: lim(b.eig_iterations),
         },
-        eig_per_escape: b.eig_per_escape(),
         time_ms: Counter {
             used: solve_ms.round() as u64,
             budget: lim(b.time_ms),
@@ -944,8 +941,8 @@ pub fn text(source: &str, results: &[GraphResult], total_s: f64) -> String {
         "\narena: the budget; plan: what the solve holds; scratch: what planning holds (same arena, \
          before the solve); needed: max of both; buffers: graph storage, line, poses, reports; \
          stack hw: deepest stack byte the core wrote (painted stack); allocs: allocator calls while \
-         the core ran (must be 0). Work limits are per connected component; eigen-solver iterations \
-         are limited per saddle escape so the total stays within budget."
+         the core ran (must be 0). Work limits are hard limits inside the solver, per connected \
+         component (the eigen-solver budget covers all saddle escapes together)."
     );
     let failed: Vec<&GraphResult> = results.iter().filter(|g| !g.pass).collect();
     let warned: Vec<(&GraphResult, &Check)> = results

@@ -145,3 +145,35 @@ fn bad_options_are_typed_errors() {
         ));
     }
 }
+
+/// The eigen-solver budget is global and hard: a high-noise graph whose staircase must climb stops
+/// at the budget and says so.
+#[test]
+fn eigen_solver_budget_is_a_hard_limit() {
+    // The first of these seeds whose staircase needs saddle escapes.
+    let g = (0..50u64)
+        .map(|seed| random_graph(3, 14, 12, 0.5, 2.0, 900 + seed, false))
+        .find(|g| {
+            let r = solve_graph(&g.graph(), &Options::default())
+                .expect("solve")
+                .report;
+            r.counters.eig_iterations > 5
+        })
+        .expect("an instance that needs saddle escapes");
+    let graph = g.graph();
+    let limits = WorkLimits {
+        eig_iterations: 5,
+        ..WorkLimits::UNLIMITED
+    };
+    let r = solve_graph(
+        &graph,
+        &Options {
+            limits,
+            ..Options::default()
+        },
+    )
+    .expect("solve")
+    .report;
+    assert!(r.counters.eig_iterations <= 5);
+    assert!(!r.certified || r.counters.eig_iterations == 0);
+}
