@@ -494,6 +494,7 @@ fn solve_connected_into(
         tight.step_tol = 0.0;
         tight.max_iterations = 10;
         let before = counters;
+        let t0 = problem.now_us();
         rtr(
             &mut problem,
             y,
@@ -503,6 +504,7 @@ fn solve_connected_into(
             &mut counters,
             ctx.rtr,
         )?;
+        timings.optimize_us += problem.now_us().saturating_sub(t0);
         if counters.rtr_iterations == before.rtr_iterations {
             // Nothing moved (budget or already stationary): the next round would repeat this one.
             sdp_value = evaluate(&mut problem, y, shape, &mut ctx, &mut counters)?;
