@@ -11,7 +11,7 @@ use sesync_core::g2o::{read_g2o, ReadOptions, ReadSummary};
 use sesync_core::graph::id_table_len;
 use sesync_core::plan::Plan;
 use sesync_core::solver::{solve_timed, Options, Report, SolveError, Status};
-use sesync_core::trust_region::{Clock, WorkLimits};
+use sesync_core::trust_region::WorkLimits;
 use sesync_core::{Arena, Edge, GraphError, GraphStorage, ParseError, Pose, Req};
 
 use crate::alloc_count::{self, AllocStats};
@@ -20,26 +20,7 @@ use crate::source::{ChunkedSource, DEFAULT_CHUNK};
 use crate::stack::{self, StackUse};
 
 /// The wall clock the firmware's budget runs on (a cycle counter on a real target).
-pub struct InstantClock(Instant);
-
-impl InstantClock {
-    /// A clock starting now.
-    pub fn new() -> Self {
-        InstantClock(Instant::now())
-    }
-}
-
-impl Default for InstantClock {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
-impl Clock for InstantClock {
-    fn micros(&mut self) -> u64 {
-        u64::try_from(self.0.elapsed().as_micros()).unwrap_or(u64::MAX)
-    }
-}
+pub use sesync_std::solve::WallClock as InstantClock;
 
 /// Bytes of each statically sized buffer of the firmware.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]

@@ -27,7 +27,7 @@ impl Default for WallClock {
 
 impl Clock for WallClock {
     fn micros(&mut self) -> u64 {
-        self.0.elapsed().as_micros() as u64
+        u64::try_from(self.0.elapsed().as_micros()).unwrap_or(u64::MAX)
     }
 }
 
