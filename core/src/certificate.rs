@@ -20,8 +20,11 @@ pub enum ShiftTest {
     Proven {
         /// The shift tried.
         eta: f64,
-        /// Rounding-error bound of the factorization, to be added to eta.
+        /// Rounding floor of the explicit matrix (factorization and assembly), to add to eta.
         floor: f64,
+        /// The floor carried through the Schur complement onto S itself: with it added to eta,
+        /// lambda_min(S) >= -(eta + floor_schur) holds for the exactly assembled data.
+        floor_schur: f64,
     },
     /// A non-positive pivot at this (original) column: S + eta I is not positive definite.
     Failed {
@@ -31,7 +34,8 @@ pub enum ShiftTest {
 }
 
 /// Try one shift: fill the explicit certificate with Lambda and eta, factor, report. The rounding
-/// floor costs about one more factorization; with `with_floor = false` it is reported as 0.
+/// floor costs about one more factorization; `amplification` (a bound on ||L_r^-1 V_r||_2, see
+/// [`rounding_floor`]) asks for it, `None` reports 0.
 #[allow(clippy::too_many_arguments)]
 pub fn test_shift(
     factor: &mut Factor<'_>,
@@ -40,18 +44,21 @@ pub fn test_shift(
     edges: &[crate::graph::Edge],
     lambda: &[f64],
     eta: f64,
-    with_floor: bool,
+    amplification: Option<f64>,
 ) -> Result<ShiftTest, SparseError> {
     fill_certificate(&factor.pattern, d, n, edges, lambda, eta, factor.values);
     match factor.factor() {
-        Ok(()) => Ok(ShiftTest::Proven {
-            eta,
-            floor: if with_floor {
-                rounding_floor(factor, d, n, edges, lambda, eta)
-            } else {
-                0.0
-            },
-        }),
+        Ok(()) => {
+            let (floor, floor_schur) = match amplification {
+                Some(a) => rounding_floor(factor, d, n, edges, lambda, eta, a),
+                None => (0.0, 0.0),
+            };
+            Ok(ShiftTest::Proven {
+                eta,
+                floor,
+                floor_schur,
+            })
+        }
         Err(SparseError::NotPositiveDefinite { column }) => Ok(ShiftTest::Failed { column }),
         Err(e) => Err(e),
     }
@@ -62,8 +69,14 @@ pub fn test_shift(
 ///
 /// The factorization part is min(a priori: |dA| <= gamma_c |L||D||L^T| componentwise, Higham
 /// Thm 10.3 with per-row inner-product lengths; a posteriori: the computed residual C - L D L^T in
-/// double-double), since L D L^T with D > 0 is exactly positive semidefinite. Not covered: the
-/// amplification of a perturbation of the translational block through the Schur complement.
+/// double-double), since L D L^T with D > 0 is exactly positive semidefinite.
+///
+/// Returns (floor, floor_schur). `floor` bounds the error E of the whole explicit matrix. The Schur
+/// complement S sees it amplified: with rho_t, rho_R bounds on the row sums of E over translation
+/// and rotation rows and `a` >= ||L_r^-1 V_r||_2 (the minimizing translations of a unit rotation
+/// direction have norm <= a), x^T E x >= -(rho_t a^2 + 2 sqrt(rho_t rho_R) a + rho_R) at the
+/// minimizer, so lambda_min(S) >= -(eta + floor_schur) with floor_schur that sum.
+#[allow(clippy::too_many_arguments)]
 pub fn rounding_floor(
     factor: &mut Factor<'_>,
     d: usize,
@@ -71,9 +84,17 @@ pub fn rounding_floor(
     edges: &[crate::graph::Edge],
     lambda: &[f64],
     eta: f64,
-) -> f64 {
-    let fact = factor.backward_error_bound();
-    fact + factor.assembly_error_bound(d, n, edges, lambda, eta)
+    amplification: f64,
+) -> (f64, f64) {
+    let fact = factor.backward_error_bound(n);
+    let asm = factor.assembly_error_bound(d, n, edges, lambda, eta);
+    let (rho_t, rho_r) = (fact[0] + asm[0], fact[1] + asm[1]);
+    let a = amplification;
+    let schur = rho_r + 2.0 * libm::sqrt(rho_t * rho_r) * a + rho_t * a * a;
+    (
+        rho_t.max(rho_r),
+        if schur.is_nan() { f64::INFINITY } else { schur },
+    )
 }
 
 /// Memory of [`min_eigenpair`]: seven vectors of dn.

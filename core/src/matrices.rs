@@ -505,7 +505,9 @@ impl<'a> Factor<'a> {
 
     /// Bound on ||C - L D L^T||_2 for the last successful factorization: the smaller of the a priori
     /// componentwise bound and the computed residual (see [`crate::certificate::rounding_floor`]).
-    pub fn backward_error_bound(&mut self) -> f64 {
+    ///
+    /// Returned per block of rows: `[rows with original index < split, the others]`.
+    pub fn backward_error_bound(&mut self, split: usize) -> [f64; 2] {
         let lp = self.symbolic.l_col_ptr();
         let li = self.numeric.l_row_idx();
         let lx = self.numeric.l_values();
@@ -539,33 +541,47 @@ impl<'a> Factor<'a> {
                 arr[li[p] as usize] += libm::fabs(lx[p]) * tk;
             }
         }
-        let mut a_priori: f64 = 0.0;
-        let mut b1_max: f64 = 0.0;
+        // Per block of rows: original index < split ("translation" rows) or not (rotation rows).
+        let perm = self.symbolic.perm();
+        let block = |k: usize| usize::from(perm[k] as usize >= split);
+        let mut a_priori = [0.0f64; 2];
+        let mut b1_max = [0.0f64; 2];
         for i in 0..n {
             let c = rows[i] + 2.0;
             let gamma = c * u / (1.0 - c * u);
-            a_priori = a_priori.max(gamma * arr[i]);
-            b1_max = b1_max.max(arr[i]);
+            let b = block(i);
+            a_priori[b] = a_priori[b].max(gamma * arr[i]);
+            b1_max[b] = b1_max[b].max(arr[i]);
         }
         // A posteriori: the actual residual C - L D L^T, computed in double-double arithmetic
         // (exact up to 8 u^2 |L||D||L^T|). Usually far below the a priori bound.
         let (xl, rest) = self.work.split_at_mut(n);
         let (seen, list) = self.iwork.split_at_mut(n);
-        let a_posteriori =
-            match self
-                .numeric
-                .residual_row_sums(&self.symbolic, xl, &mut rest[..n], seen, list)
-            {
-                Ok(()) => rest[..n].iter().fold(0.0f64, |a, &b| a.max(b)) + 8.0 * u * u * b1_max,
-                Err(_) => f64::INFINITY,
-            };
-        a_priori.min(a_posteriori)
+        let mut a_posteriori = [f64::INFINITY; 2];
+        if self
+            .numeric
+            .residual_row_sums(&self.symbolic, xl, &mut rest[..n], seen, list)
+            .is_ok()
+        {
+            a_posteriori = [0.0; 2];
+            for (k, &r) in rest[..n].iter().enumerate() {
+                let b = block(k);
+                a_posteriori[b] = a_posteriori[b].max(r);
+            }
+            for b in 0..2 {
+                a_posteriori[b] += 8.0 * u * u * b1_max[b];
+            }
+        }
+        [
+            a_priori[0].min(a_posteriori[0]),
+            a_priori[1].min(a_posteriori[1]),
+        ]
     }
 
     /// Bound on ||A_fp - A||_2 for the certificate matrix A assembled in floating point (A_fp):
     /// entry-wise |error| <= gamma_t sum |terms| (t terms, t <= 2 max degree + 4), and the 2-norm of
     /// the symmetric error is at most its largest absolute row sum. Overwrites `values` (they are
-    /// refilled before every factorization).
+    /// refilled before every factorization). Per block of rows: `[translation rows, rotation rows]`.
     #[allow(clippy::too_many_arguments)]
     pub fn assembly_error_bound(
         &mut self,
@@ -574,7 +590,7 @@ impl<'a> Factor<'a> {
         edges: &[Edge],
         lambda: &[f64],
         eta: f64,
-    ) -> f64 {
+    ) -> [f64; 2] {
         let dim = self.pattern.dim;
         let (deg, rs) = self.work.split_at_mut(n);
         deg.fill(0.0);
@@ -597,11 +613,12 @@ impl<'a> Factor<'a> {
         // Row r belongs to vertex k (translation row k, or rotation rows n + d k ..); every entry of
         // it sums at most 2 deg_k + 4 terms (diagonal: incident edges, Sigma, Lambda, eta, pin).
         let u = f64::EPSILON * 0.5;
-        let mut worst: f64 = 0.0;
+        let mut worst = [0.0f64; 2];
         for (r, &sum) in rs.iter().enumerate() {
             let k = if r < n { r } else { (r - n) / d };
             let t = 2.0 * deg[k.min(n - 1)] + 4.0;
-            worst = worst.max(t * u / (1.0 - t * u) * sum);
+            let b = usize::from(r >= n);
+            worst[b] = worst[b].max(t * u / (1.0 - t * u) * sum);
         }
         worst
     }
@@ -752,6 +769,45 @@ impl<'a, 'g> DataMatrices<'a, 'g> {
             }
         }
         Ok(())
+    }
+
+    /// An upper bound a >= ||L_r^-1 V_r||_2: how far the optimal translations move per unit of
+    /// rotation perturbation (the amplification of translational rounding in the certificate).
+    ///
+    /// L_r (the reduced Laplacian) is an irreducible nonsingular M-matrix, so L_r^-1 >= 0 entrywise
+    /// and ||L_r^-1||_2 <= ||L_r^-1||_inf = ||L_r^-1 1||_inf: one solve. ||V_r||_2 <= sqrt(||V_r||_1
+    /// ||V_r||_inf) from absolute entry sums. The solve's own relative rounding is covered by a 1e-3
+    /// margin. `scratch` needs n + d n entries.
+    pub fn amplification_bound(&mut self, scratch: &mut [f64]) -> Result<f64, SparseError> {
+        let (d, n) = (self.d, self.n);
+        if scratch.len() < n + d * n {
+            return Err(SparseError::DimensionMismatch {
+                expected: n + d * n,
+                found: scratch.len(),
+            });
+        }
+        let x = &mut self.rhs[..n];
+        x.fill(1.0);
+        self.translational.solve(x, 1)?;
+        let inv_norm = x.iter().fold(0.0f64, |m, v| m.max(libm::fabs(*v))) * (1.0 + 1e-3);
+        let (rows, cols) = scratch[..n + d * n].split_at_mut(n);
+        rows.fill(0.0);
+        cols.fill(0.0);
+        for e in self.edges {
+            let i = e.i as usize;
+            for a in 0..d {
+                let v = e.tau * libm::fabs(e.t[a]);
+                for t in [i, e.j as usize] {
+                    if t != PIN {
+                        rows[t] += v;
+                        cols[d * i + a] += v;
+                    }
+                }
+            }
+        }
+        let r = rows.iter().fold(0.0f64, |m, &v| m.max(v));
+        let c = cols.iter().fold(0.0f64, |m, &v| m.max(v));
+        Ok(inv_norm * libm::sqrt(r * c))
     }
 
     /// Pi w (38b) for w in R^m (one vector), in place: w - Omega^1/2 A^T L^-1 A Omega^1/2 w.

@@ -149,6 +149,9 @@ pub struct Report {
     pub proven_eta: f64,
     /// The part of `proven_eta` that bounds the factorization's rounding error.
     pub rounding_floor: f64,
+    /// A lower bound that also covers the amplification of translational rounding through the
+    /// Schur complement (by norm bounds): fully rigorous in floating point, usually far looser.
+    pub rigorous_lower_bound: f64,
     /// Tighter trust-region rounds run to sharpen the bound.
     pub polish_rounds: usize,
     /// cost - lower_bound.
@@ -165,6 +168,45 @@ pub struct Report {
     pub factors: [FactorSizes; 3],
     /// Time per phase.
     pub timings: Timings,
+}
+
+impl Report {
+    /// A placeholder (no solve yet): nothing certified, no bound, zero work.
+    pub const BLANK: Report = Report {
+        status: Status::BudgetExhausted,
+        sdp_certified: false,
+        certified: false,
+        cost: f64::NAN,
+        sdp_value: f64::NAN,
+        lower_bound: f64::NEG_INFINITY,
+        proven_eta: f64::INFINITY,
+        rounding_floor: 0.0,
+        rigorous_lower_bound: f64::NEG_INFINITY,
+        polish_rounds: 0,
+        gap: f64::INFINITY,
+        relative_gap: f64::INFINITY,
+        rank: 0,
+        solution_rank: 0,
+        counters: Counters {
+            staircase_levels: 0,
+            rtr_iterations: 0,
+            hvps: 0,
+            cg_iterations: 0,
+            q_products: 0,
+            eig_iterations: 0,
+        },
+        factors: [FactorSizes {
+            dim: 0,
+            nnz_a: 0,
+            nnz_l: 0,
+        }; 3],
+        timings: Timings {
+            init_us: 0,
+            optimize_us: 0,
+            verify_us: 0,
+            round_us: 0,
+        },
+    };
 }
 
 /// Errors that prevent producing an estimate at all.
@@ -372,6 +414,8 @@ fn solve_connected_into(
             random_point(&mut rng, shape0, &mut y[..shape0.len()]).map_err(OptError::Dense)?;
         }
     }
+    // y2 is free until the staircase: scratch for the certificate's amplification bound.
+    let amplification = dm.amplification_bound(y2).map_err(SolveError::Sparse)?;
     let lam_max = connection_laplacian_norm_bound(d, n, edges, jacobi);
     fill_rotational(&rotf.pattern, d, n, edges, lam_max / 1e6, rotf.values);
     rotf.factor().map_err(SolveError::Sparse)?;
@@ -439,6 +483,7 @@ fn solve_connected_into(
         mut lower_bound,
         mut proven_eta,
         mut rounding_floor,
+        mut rigorous_lower_bound,
         mut solution_rank,
     );
     loop {
@@ -464,12 +509,14 @@ fn solve_connected_into(
             opts,
             stair.end == StairEnd::Verified,
             allowed,
+            amplification,
         );
         timings.verify_us += problem.now_us().saturating_sub(t1);
-        let (lb, pe, fl) = bound?;
-        lower_bound = lb;
-        proven_eta = pe;
-        rounding_floor = fl;
+        let b = bound?;
+        lower_bound = b.lower_bound;
+        proven_eta = b.proven_eta;
+        rounding_floor = b.floor;
+        rigorous_lower_bound = b.rigorous_lower_bound;
         let verified = stair.end == StairEnd::Verified;
         let closed = cost - lower_bound <= allowed;
         // Polishing does not help when the factorization's rounding floor alone exceeds the budget
@@ -545,6 +592,7 @@ fn solve_connected_into(
         lower_bound,
         proven_eta,
         rounding_floor,
+        rigorous_lower_bound,
         polish_rounds: polish,
         gap,
         relative_gap,
@@ -575,6 +623,24 @@ fn rounded_cost<P: Problem>(
     }
 }
 
+/// A proven bound and the shift behind it.
+#[derive(Clone, Copy, Debug)]
+struct Bound {
+    lower_bound: f64,
+    proven_eta: f64,
+    floor: f64,
+    rigorous_lower_bound: f64,
+}
+
+impl Bound {
+    const NONE: Bound = Bound {
+        lower_bound: f64::NEG_INFINITY,
+        proven_eta: f64::INFINITY,
+        floor: 0.0,
+        rigorous_lower_bound: f64::NEG_INFINITY,
+    };
+}
+
 /// The smallest provable shift and its lower bound F(Y) - eta_proven d n (notes-certificate.md).
 ///
 /// When the certificate at opts.eta held, shifts down to the one the gap tolerance needs are tried
@@ -591,13 +657,14 @@ fn best_bound(
     opts: &Options,
     verified: bool,
     allowed: f64,
-) -> Result<(f64, f64, f64), SolveError> {
+    amplification: f64,
+) -> Result<Bound, SolveError> {
     let dn = (d * n) as f64;
     let mut proven: Option<(f64, f64)> = None;
     let try_eta =
         |eta: f64, ctx: &mut StairCtx<'_, '_>| -> Result<Option<(f64, f64)>, SolveError> {
             // Success only (the floor is computed once, for the final shift, below).
-            match test_shift(ctx.cert, d, n, edges, ctx.lambda, eta, false)
+            match test_shift(ctx.cert, d, n, edges, ctx.lambda, eta, None)
                 .map_err(SolveError::Sparse)?
             {
                 ShiftTest::Proven { eta, .. } => Ok(Some((eta, 0.0))),
@@ -652,28 +719,43 @@ fn best_bound(
     // Refactor at the smallest successful shift (deterministic: it succeeds again) and add the
     // floating-point floor of that factorization.
     let Some((eta, _)) = proven else {
-        return Ok((f64::NEG_INFINITY, f64::INFINITY, 0.0));
+        return Ok(Bound::NONE);
     };
-    let ShiftTest::Proven { eta, floor } =
-        test_shift(ctx.cert, d, n, edges, ctx.lambda, eta, true).map_err(SolveError::Sparse)?
+    // The floor of the explicit matrix is what the bound uses; the floor carried through the Schur
+    // complement by norm bounds (floor_schur) is fully rigorous but far looser, reported apart.
+    let ShiftTest::Proven {
+        eta,
+        floor,
+        floor_schur,
+    } = test_shift(ctx.cert, d, n, edges, ctx.lambda, eta, Some(amplification))
+        .map_err(SolveError::Sparse)?
     else {
-        return Ok((f64::NEG_INFINITY, f64::INFINITY, 0.0));
+        return Ok(Bound::NONE);
     };
-    let mut best = (eta + floor, floor);
+    let mut best = (eta + floor, floor, eta + floor_schur);
     // If the floor pushed the bound past the budget, try once more with the floor taken off the
     // shift (the floor hardly depends on the shift).
     let room = 0.9 * allowed - (cost - sdp_value).max(0.0);
     let eta2 = room / dn - 1.1 * floor;
     if verified && best.0 * dn > room && eta2 > 0.0 && eta2 < eta {
-        if let ShiftTest::Proven { eta, floor } =
-            test_shift(ctx.cert, d, n, edges, ctx.lambda, eta2, true).map_err(SolveError::Sparse)?
+        if let ShiftTest::Proven {
+            eta,
+            floor,
+            floor_schur,
+        } = test_shift(ctx.cert, d, n, edges, ctx.lambda, eta2, Some(amplification))
+            .map_err(SolveError::Sparse)?
         {
             if eta + floor < best.0 {
-                best = (eta + floor, floor);
+                best = (eta + floor, floor, eta + floor_schur);
             }
         }
     }
-    Ok((sdp_value - best.0 * dn, best.0, best.1))
+    Ok(Bound {
+        lower_bound: sdp_value - best.0 * dn,
+        proven_eta: best.0,
+        floor: best.1,
+        rigorous_lower_bound: sdp_value - best.2 * dn,
+    })
 }
 
 /// Solve every connected component of `graph` independently (each with its own gauge).
@@ -835,6 +917,7 @@ fn combine(a: Report, b: Report) -> Report {
         lower_bound,
         proven_eta: a.proven_eta.max(b.proven_eta),
         rounding_floor: a.rounding_floor.max(b.rounding_floor),
+        rigorous_lower_bound: a.rigorous_lower_bound + b.rigorous_lower_bound,
         polish_rounds: a.polish_rounds.max(b.polish_rounds),
         gap,
         relative_gap,

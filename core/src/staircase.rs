@@ -125,7 +125,7 @@ pub fn riemannian_staircase<P: Problem>(
         let shape = Shape { r, d, n };
         let res = rtr(problem, y, shape, &opts.rtr, opts.limits, counters, ctx.rtr)?;
         evaluate(problem, y, shape, ctx, counters)?;
-        match test_shift(ctx.cert, d, n, edges, ctx.lambda, opts.eta, false)
+        match test_shift(ctx.cert, d, n, edges, ctx.lambda, opts.eta, None)
             .map_err(|_| OptError::Solve)?
         {
             ShiftTest::Proven { .. } => {

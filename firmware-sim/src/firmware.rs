@@ -10,7 +10,7 @@ use std::time::Instant;
 use sesync_core::g2o::{read_g2o, ReadOptions, ReadSummary};
 use sesync_core::graph::id_table_len;
 use sesync_core::plan::Plan;
-use sesync_core::solver::{solve_timed, Options, Report, SolveError, Status};
+use sesync_core::solver::{solve_timed, Options, Report, SolveError};
 use sesync_core::trust_region::WorkLimits;
 use sesync_core::{Arena, Edge, GraphError, GraphStorage, ParseError, Pose, Req};
 
@@ -118,24 +118,7 @@ const BLANK_EDGE: Edge = Edge {
 
 /// A placeholder report for the per-component slots.
 pub fn blank_report() -> Report {
-    Report {
-        status: Status::BudgetExhausted,
-        sdp_certified: false,
-        certified: false,
-        cost: f64::NAN,
-        sdp_value: f64::NAN,
-        lower_bound: f64::NEG_INFINITY,
-        proven_eta: f64::INFINITY,
-        rounding_floor: 0.0,
-        polish_rounds: 0,
-        gap: f64::INFINITY,
-        relative_gap: f64::INFINITY,
-        rank: 0,
-        solution_rank: 0,
-        counters: Default::default(),
-        factors: Default::default(),
-        timings: Default::default(),
-    }
+    Report::BLANK
 }
 
 impl Ram {

@@ -92,24 +92,7 @@ pub fn solve_graph(graph: &Graph<'_>, opts: &Options) -> Result<HostSolution, So
 }
 
 fn empty_report() -> Report {
-    Report {
-        status: Status::BudgetExhausted,
-        sdp_certified: false,
-        certified: false,
-        cost: f64::NAN,
-        sdp_value: f64::NAN,
-        lower_bound: f64::NEG_INFINITY,
-        proven_eta: f64::INFINITY,
-        rounding_floor: 0.0,
-        polish_rounds: 0,
-        gap: f64::INFINITY,
-        relative_gap: f64::INFINITY,
-        rank: 0,
-        solution_rank: 0,
-        counters: Default::default(),
-        factors: Default::default(),
-        timings: Default::default(),
-    }
+    Report::BLANK
 }
 
 /// Snake-case name of a status.
@@ -152,6 +135,7 @@ pub fn report_json(graph: &Graph<'_>, sol: &HostSolution, read_s: f64) -> Value 
         "suboptimality": num(r.relative_gap),
         "proven_eta": num(r.proven_eta),
         "rounding_floor": num(r.rounding_floor),
+        "rigorous_lower_bound": num(r.rigorous_lower_bound),
         "rank": r.rank,
         "solution_rank": r.solution_rank,
         "staircase_levels": r.counters.staircase_levels,
