@@ -253,3 +253,50 @@ fn chordal_initialization_is_exact_without_noise() {
         }
     }
 }
+
+/// Dense matrix of a general CSC.
+fn dense_csc(c: &sesync_core::sparse::CscRef<'_>) -> DMatrix<f64> {
+    let mut m = DMatrix::zeros(c.nrows, c.ncols);
+    for j in 0..c.ncols {
+        for k in c.col_ptr[j] as usize..c.col_ptr[j + 1] as usize {
+            m[(c.row_idx[k] as usize, j)] += c.values[k];
+        }
+    }
+    m
+}
+
+#[test]
+fn incidence_t_tilde_and_omega_match_dense() {
+    use sesync_core::matrices::{omega_diagonal, reduced_incidence, t_tilde};
+    for (d, n, extra, par, seed) in cases() {
+        let g = random_graph(d, n, extra, 20.0, 50.0, seed, par);
+        let e = &g.edges;
+        let mut b = Buffers::new();
+        let mut arena = Arena::new(&mut b.f, &mut b.i);
+        // The reduced incidence with the row of PIN structurally zero (3.1).
+        let a = reduced_incidence(n, e, &mut arena).unwrap();
+        a.validate_pattern().unwrap();
+        let mut want = dense::incidence(n, e);
+        want.row_mut(PIN).fill(0.0);
+        assert!(mat_rel(&dense_csc(&a), &want) < 1e-15);
+        // T~ (22).
+        let t = t_tilde(d, n, e, &mut arena).unwrap();
+        t.validate_pattern().unwrap();
+        assert!(mat_rel(&dense_csc(&t), &dense::t_tilde(d, n, e)) < 1e-15);
+        // Omega (21), and A Omega A^T equals L(W^tau) with the row and column of PIN removed.
+        let mut om = vec![0.0; e.len()];
+        omega_diagonal(e, &mut om);
+        assert!(
+            mat_rel(
+                &DMatrix::from_diagonal(&DVector::from_vec(om.clone())),
+                &dense::omega(e)
+            ) < 1e-15
+        );
+        let ad = dense_csc(&a);
+        let lap = &ad * DMatrix::from_diagonal(&DVector::from_vec(om)) * ad.transpose();
+        let mut lw = dense::laplacian_tau(n, e);
+        lw.row_mut(PIN).fill(0.0);
+        lw.column_mut(PIN).fill(0.0);
+        assert!(mat_rel(&lap, &lw) < 1e-12);
+    }
+}
