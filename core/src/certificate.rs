@@ -34,8 +34,8 @@ pub enum ShiftTest {
 }
 
 /// Try one shift: fill the explicit certificate with Lambda and eta, factor, report. The rounding
-/// floor costs about one more factorization; `amplification` (a bound on ||L_r^-1 V_r||_2, see
-/// [`rounding_floor`]) asks for it, `None` reports 0.
+/// floor costs about one more factorization; `floor` = Some((a bound on ||L_r^-1 V_r||_2, the
+/// floor that would be small enough)) asks for it (see [`rounding_floor`]), `None` reports 0.
 #[allow(clippy::too_many_arguments)]
 pub fn test_shift(
     factor: &mut Factor<'_>,
@@ -44,13 +44,13 @@ pub fn test_shift(
     edges: &[crate::graph::Edge],
     lambda: &[f64],
     eta: f64,
-    amplification: Option<f64>,
+    floor: Option<(f64, f64)>,
 ) -> Result<ShiftTest, SparseError> {
     fill_certificate(&factor.pattern, d, n, edges, lambda, eta, factor.values);
     match factor.factor() {
         Ok(()) => {
-            let (floor, floor_schur) = match amplification {
-                Some(a) => rounding_floor(factor, d, n, edges, lambda, eta, a),
+            let (floor, floor_schur) = match floor {
+                Some((a, enough)) => rounding_floor(factor, d, n, edges, lambda, eta, a, enough),
                 None => (0.0, 0.0),
             };
             Ok(ShiftTest::Proven {
@@ -85,8 +85,9 @@ pub fn rounding_floor(
     lambda: &[f64],
     eta: f64,
     amplification: f64,
+    enough: f64,
 ) -> (f64, f64) {
-    let fact = factor.backward_error_bound(n);
+    let fact = factor.backward_error_bound(n, enough);
     let asm = factor.assembly_error_bound(d, n, edges, lambda, eta);
     let (rho_t, rho_r) = (fact[0] + asm[0], fact[1] + asm[1]);
     let a = amplification;

@@ -609,7 +609,9 @@ impl<'a> Factor<'a> {
     /// componentwise bound and the computed residual (see [`crate::certificate::rounding_floor`]).
     ///
     /// Returned per block of rows: `[rows with original index < split, the others]`.
-    pub fn backward_error_bound(&mut self, split: usize) -> [f64; 2] {
+    /// The a posteriori residual (about five factorizations' work in double-double) is computed only
+    /// when the a priori bound exceeds `enough`.
+    pub fn backward_error_bound(&mut self, split: usize, enough: f64) -> [f64; 2] {
         let lp = self.symbolic.l_col_ptr();
         let li = self.numeric.l_row_idx();
         let lx = self.numeric.l_values();
@@ -660,10 +662,12 @@ impl<'a> Factor<'a> {
         let (xl, rest) = self.work.split_at_mut(n);
         let (seen, list) = self.iwork.split_at_mut(n);
         let mut a_posteriori = [f64::INFINITY; 2];
-        if self
-            .numeric
-            .residual_row_sums(&self.symbolic, xl, &mut rest[..n], seen, list)
-            .is_ok()
+        let needed = a_priori[0].max(a_priori[1]) > enough;
+        if needed
+            && self
+                .numeric
+                .residual_row_sums(&self.symbolic, xl, &mut rest[..n], seen, list)
+                .is_ok()
         {
             a_posteriori = [0.0; 2];
             for (k, &r) in rest[..n].iter().enumerate() {
@@ -795,30 +799,7 @@ impl<'a, 'g> DataMatrices<'a, 'g> {
             });
         }
         let out = &mut out[..len];
-        out.fill(0.0);
-        // Connection Laplacian (13): out_i += k Y_i - k Y_j R^T, out_j += k Y_j - k Y_i R.
-        for e in self.edges {
-            let (i, j) = (e.i as usize, e.j as usize);
-            let k = e.kappa;
-            for a in 0..d {
-                for row in 0..r {
-                    let yi = y[i * bs + a * r + row];
-                    let yj = y[j * bs + a * r + row];
-                    out[i * bs + a * r + row] += k * yi;
-                    out[j * bs + a * r + row] += k * yj;
-                }
-                for b in 0..d {
-                    let rab = k * e.rot(d, a, b);
-                    for row in 0..r {
-                        // (Y_j R^T)[:, a] = sum_b Y_j[:, b] R[a, b]; (Y_i R)[:, b] = sum_a Y_i[:, a] R[a, b]
-                        let yjb = y[j * bs + b * r + row];
-                        let yia = y[i * bs + a * r + row];
-                        out[i * bs + a * r + row] -= rab * yjb;
-                        out[j * bs + b * r + row] -= rab * yia;
-                    }
-                }
-            }
-        }
+        connection_laplacian_product(d, self.edges, y, r, out);
         self.add_translational_product(y, r, out)
     }
 
@@ -963,6 +944,74 @@ impl<'a, 'g> DataMatrices<'a, 'g> {
         t[PIN * d..PIN * d + d].fill(0.0);
         self.translational.solve(t, d)
     }
+}
+
+/// out = Y L(G~rho) (13) for Y (r x dn, column-major), edge by edge; `out` has r d n entries.
+pub fn connection_laplacian_product(
+    d: usize,
+    edges: &[Edge],
+    y: &[f64],
+    r: usize,
+    out: &mut [f64],
+) {
+    let bs = r * d;
+    out.fill(0.0);
+    // Connection Laplacian (13): out_i += k Y_i - k Y_j R^T, out_j += k Y_j - k Y_i R.
+    for e in edges {
+        let (i, j) = (e.i as usize, e.j as usize);
+        let k = e.kappa;
+        for a in 0..d {
+            for row in 0..r {
+                let yi = y[i * bs + a * r + row];
+                let yj = y[j * bs + a * r + row];
+                out[i * bs + a * r + row] += k * yi;
+                out[j * bs + a * r + row] += k * yj;
+            }
+            for b in 0..d {
+                let rab = k * e.rot(d, a, b);
+                for row in 0..r {
+                    // (Y_j R^T)[:, a] = sum_b Y_j[:, b] R[a, b]; (Y_i R)[:, b] = sum_a Y_i[:, a] R[a, b]
+                    let yjb = y[j * bs + b * r + row];
+                    let yia = y[i * bs + a * r + row];
+                    out[i * bs + a * r + row] -= rab * yjb;
+                    out[j * bs + b * r + row] -= rab * yia;
+                }
+            }
+        }
+    }
+}
+
+/// An estimate of lambda_max(L(G~rho)) by power iteration (the reference's regularization scale
+/// for the preconditioner), from a deterministic start; `v`, `w` need d n entries each. Any
+/// positive value is a valid regularization; this one matches the reference's choice.
+pub fn connection_laplacian_lambda_max(
+    d: usize,
+    n: usize,
+    edges: &[Edge],
+    iterations: usize,
+    v: &mut [f64],
+    w: &mut [f64],
+) -> f64 {
+    let len = d * n;
+    let (v, w) = (&mut v[..len], &mut w[..len]);
+    for (k, x) in v.iter_mut().enumerate() {
+        // A fixed, non-symmetric pattern so the start is not orthogonal to the top eigenvector.
+        *x = 1.0 + ((k * 7919) % 13) as f64 / 13.0;
+    }
+    let mut lambda = 0.0;
+    for _ in 0..iterations {
+        let nv = libm::sqrt(v.iter().map(|x| x * x).sum::<f64>());
+        if !(nv > 0.0) || !nv.is_finite() {
+            break;
+        }
+        for x in v.iter_mut() {
+            *x /= nv;
+        }
+        connection_laplacian_product(d, edges, v, 1, w);
+        lambda = v.iter().zip(w.iter()).map(|(a, b)| a * b).sum();
+        v.copy_from_slice(w);
+    }
+    lambda
 }
 
 /// Objective (11) of poses (R column-major d x dn blocks, t n x d row-major), edge by edge.

@@ -4,13 +4,13 @@
 //! is solved and `lower_bound` is valid) and `certified` (in addition the rounded estimate is within
 //! the gap tolerance of that bound, so it is proven globally optimal).
 
-use crate::certificate::{test_shift, EigScratch, ShiftTest};
+use crate::certificate::{rounding_floor, test_shift, EigScratch, ShiftTest};
 use crate::chordal::{chordal_initialization, ChordalError};
 use crate::error::{Buffer, GraphError};
 use crate::graph::{connected_components, extract_component, Edge, Graph, Pose};
 use crate::matrices::{
-    connection_laplacian_norm_bound, fill_rotational, DataMatrices, Factor, FactorSizes, Kind,
-    MatrixError,
+    connection_laplacian_lambda_max, connection_laplacian_norm_bound, fill_rotational,
+    DataMatrices, Factor, FactorSizes, Kind, MatrixError,
 };
 use crate::rounding::round_solution;
 use crate::sparse::SparseError;
@@ -416,7 +416,17 @@ fn solve_connected_into(
     }
     // y2 is free until the staircase: scratch for the certificate's amplification bound.
     let amplification = dm.amplification_bound(y2).map_err(SolveError::Sparse)?;
-    let lam_max = connection_laplacian_norm_bound(d, n, edges, jacobi);
+    // The reference's regularization: lambda_max(L(G~rho)) / 1e6, lambda_max by power iteration
+    // (falling back to the Gershgorin bound if the estimate is not positive).
+    let estimate = {
+        let (v, w) = y2.split_at_mut(d * n);
+        connection_laplacian_lambda_max(d, n, edges, 30, v, w)
+    };
+    let lam_max = if estimate > 0.0 && estimate.is_finite() {
+        estimate
+    } else {
+        connection_laplacian_norm_bound(d, n, edges, jacobi)
+    };
     fill_rotational(&rotf.pattern, d, n, edges, lam_max / 1e6, rotf.values);
     rotf.factor().map_err(SolveError::Sparse)?;
     jacobi.fill(0.0);
@@ -508,6 +518,7 @@ fn solve_connected_into(
             cost,
             opts,
             stair.end == StairEnd::Verified,
+            polish == 0,
             allowed,
             amplification,
         );
@@ -656,58 +667,62 @@ fn best_bound(
     cost: f64,
     opts: &Options,
     verified: bool,
+    fresh: bool,
     allowed: f64,
     amplification: f64,
 ) -> Result<Bound, SolveError> {
     let dn = (d * n) as f64;
-    let mut proven: Option<(f64, f64)> = None;
-    let try_eta =
-        |eta: f64, ctx: &mut StairCtx<'_, '_>| -> Result<Option<(f64, f64)>, SolveError> {
-            // Success only (the floor is computed once, for the final shift, below).
-            match test_shift(ctx.cert, d, n, edges, ctx.lambda, eta, None)
-                .map_err(SolveError::Sparse)?
-            {
-                ShiftTest::Proven { eta, .. } => Ok(Some((eta, 0.0))),
-                ShiftTest::Failed { .. } => Ok(None),
-            }
-        };
+    // The gap budget asks for eta d n + floor d n + (cost - F(Y)) <= allowed; 10% of it is left for
+    // the rounding gap cost - F(Y) (at roundoff level when the relaxation is exact).
+    let room = 0.9 * allowed - (cost - sdp_value).max(0.0);
+    // `last`: the shift of the factorization now held by the certificate factor, if it succeeded.
+    let last: core::cell::Cell<Option<f64>> = core::cell::Cell::new(None);
+    let test = |eta: f64, ctx: &mut StairCtx<'_, '_>| -> Result<bool, SolveError> {
+        let r =
+            test_shift(ctx.cert, d, n, edges, ctx.lambda, eta, None).map_err(SolveError::Sparse)?;
+        let ok = matches!(r, ShiftTest::Proven { .. });
+        last.set(ok.then_some(eta));
+        Ok(ok)
+    };
+    let mut best: Option<f64> = None;
     if verified {
-        // The gap budget asks for eta * d n + (cost - F(Y)) <= allowed; leave 10% of it for the
-        // rounding gap cost - F(Y), which is at roundoff level when the relaxation is exact. When the
+        // Aim at 80% of the room so that a small a priori floor fits beside the shift. When the
         // rounding gap alone exceeds the budget (inexact relaxation), still sharpen the bound on
         // p*_SDP to the gap tolerance relative to F(Y).
-        let room = 0.9 * allowed - (cost - sdp_value).max(0.0);
         let want = if room > 0.0 {
-            room
+            0.8 * room
         } else {
             0.9 * opts.gap_tol * libm::fabs(sdp_value)
         };
         let target = (want / dn).min(opts.eta).max(opts.eta * 1e-14);
-        let mut hi = opts.eta; // proven
-        proven = try_eta(hi, ctx)?;
-        if proven.is_some() && target < hi {
-            if let Some(p) = try_eta(target, ctx)? {
-                proven = Some(p);
-            } else {
-                let mut lo = target; // failed
-                for _ in 0..6 {
-                    let mid = libm::sqrt(lo * hi);
-                    match try_eta(mid, ctx)? {
-                        Some(p) => {
+        let mut hi = opts.eta;
+        // The staircase proved eta at this very point unless polishing has moved it since.
+        if fresh || test(hi, ctx)? {
+            best = Some(hi);
+            if target < hi {
+                if test(target, ctx)? {
+                    best = Some(target);
+                } else {
+                    let mut lo = target; // failed
+                    for _ in 0..6 {
+                        let mid = libm::sqrt(lo * hi);
+                        if test(mid, ctx)? {
                             hi = mid;
-                            proven = Some(p);
+                            best = Some(mid);
+                        } else {
+                            lo = mid;
                         }
-                        None => lo = mid,
                     }
                 }
             }
         }
     } else {
+        // No certificate at eta: larger shifts still give a true (loose) bound.
         let mut eta = opts.eta.max(1e-6) * 10.0;
         let scale = libm::fabs(sdp_value).max(1.0);
         for _ in 0..12 {
-            if let Some(p) = try_eta(eta, ctx)? {
-                proven = Some(p);
+            if test(eta, ctx)? {
+                best = Some(eta);
                 break;
             }
             eta *= 10.0;
@@ -716,45 +731,58 @@ fn best_bound(
             }
         }
     }
-    // Refactor at the smallest successful shift (deterministic: it succeeds again) and add the
-    // floating-point floor of that factorization.
-    let Some((eta, _)) = proven else {
+    let Some(eta) = best else {
         return Ok(Bound::NONE);
     };
+    // The floor belongs to the factorization at `eta`: refactor only if another one came after
+    // (deterministic: it succeeds again).
+    if last.get() != Some(eta) && !test(eta, ctx)? {
+        return Ok(Bound::NONE);
+    }
     // The floor of the explicit matrix is what the bound uses; the floor carried through the Schur
     // complement by norm bounds (floor_schur) is fully rigorous but far looser, reported apart.
-    let ShiftTest::Proven {
+    // A floor below half of what the budget leaves beside eta needs no a posteriori residual.
+    let enough = 0.5 * (room / dn - eta).max(0.0);
+    let (floor, floor_schur) = rounding_floor(
+        ctx.cert,
+        d,
+        n,
+        edges,
+        ctx.lambda,
         eta,
-        floor,
-        floor_schur,
-    } = test_shift(ctx.cert, d, n, edges, ctx.lambda, eta, Some(amplification))
-        .map_err(SolveError::Sparse)?
-    else {
-        return Ok(Bound::NONE);
-    };
-    let mut best = (eta + floor, floor, eta + floor_schur);
+        amplification,
+        enough,
+    );
+    let mut bound = (eta + floor, floor, eta + floor_schur);
     // If the floor pushed the bound past the budget, try once more with the floor taken off the
     // shift (the floor hardly depends on the shift).
-    let room = 0.9 * allowed - (cost - sdp_value).max(0.0);
     let eta2 = room / dn - 1.1 * floor;
-    if verified && best.0 * dn > room && eta2 > 0.0 && eta2 < eta {
+    if verified && bound.0 * dn > room && eta2 > 0.0 && eta2 < eta {
         if let ShiftTest::Proven {
             eta,
             floor,
             floor_schur,
-        } = test_shift(ctx.cert, d, n, edges, ctx.lambda, eta2, Some(amplification))
-            .map_err(SolveError::Sparse)?
+        } = test_shift(
+            ctx.cert,
+            d,
+            n,
+            edges,
+            ctx.lambda,
+            eta2,
+            Some((amplification, 0.0)),
+        )
+        .map_err(SolveError::Sparse)?
         {
-            if eta + floor < best.0 {
-                best = (eta + floor, floor, eta + floor_schur);
+            if eta + floor < bound.0 {
+                bound = (eta + floor, floor, eta + floor_schur);
             }
         }
     }
     Ok(Bound {
-        lower_bound: sdp_value - best.0 * dn,
-        proven_eta: best.0,
-        floor: best.1,
-        rigorous_lower_bound: sdp_value - best.2 * dn,
+        lower_bound: sdp_value - bound.0 * dn,
+        proven_eta: bound.0,
+        floor: bound.1,
+        rigorous_lower_bound: sdp_value - bound.2 * dn,
     })
 }
 
