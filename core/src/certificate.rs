@@ -9,7 +9,7 @@
 
 use crate::matrices::{fill_certificate, Factor};
 use crate::sparse::SparseError;
-use crate::stiefel::{inner, norm, sub_block_products, Rng, Shape};
+use crate::stiefel::{inner, sub_block_products, Rng, Shape};
 use crate::trust_region::{Counters, OptError, Problem};
 use crate::workspace::{Arena, OutOfMemory, Req};
 
@@ -98,49 +98,49 @@ pub fn rounding_floor(
     )
 }
 
-/// Memory of [`min_eigenpair`]: seven vectors of dn.
-pub fn eig_req(d: usize, n: usize) -> Req {
-    Req::f64s(7 * d * n)
+/// Largest LOBPCG block: the Rayleigh-Ritz basis [X, W, P] has 3 b <= [`crate::dense::MAX_SMALL`]
+/// columns.
+pub const MAX_EIG_BLOCK: usize = crate::dense::MAX_SMALL / 3;
+
+/// Vectors of one block kind: X, S X, W, S W, P, S P and two blocks for the update.
+const BLOCKS: usize = 8;
+
+/// Memory of [`min_eigenpair`] with block size `b`: eight blocks of b vectors and one more vector,
+/// each of d n entries.
+pub fn eig_req(d: usize, n: usize, b: usize) -> Req {
+    Req::f64s((BLOCKS * b.clamp(1, MAX_EIG_BLOCK) + 1) * d * n)
 }
 
-/// Scratch for the eigen-solver.
+/// Scratch for the eigen-solver, in one buffer.
 pub struct EigScratch<'a> {
-    x: &'a mut [f64],
-    ax: &'a mut [f64],
-    w: &'a mut [f64],
-    aw: &'a mut [f64],
-    p: &'a mut [f64],
-    ap: &'a mut [f64],
-    tmp: &'a mut [f64],
+    buf: &'a mut [f64],
+    len: usize,
+    b: usize,
 }
 
 impl<'a> EigScratch<'a> {
-    /// Carve from an arena.
-    pub fn new(d: usize, n: usize, arena: &mut Arena<'a>) -> Result<Self, OutOfMemory> {
-        let len = d * n;
+    /// Carve from an arena for block size `b` (clamped to 1..=[`MAX_EIG_BLOCK`]).
+    pub fn new(d: usize, n: usize, b: usize, arena: &mut Arena<'a>) -> Result<Self, OutOfMemory> {
+        let b = b.clamp(1, MAX_EIG_BLOCK);
         Ok(EigScratch {
-            x: arena.f64s(len)?,
-            ax: arena.f64s(len)?,
-            w: arena.f64s(len)?,
-            aw: arena.f64s(len)?,
-            p: arena.f64s(len)?,
-            ap: arena.f64s(len)?,
-            tmp: arena.f64s(len)?,
+            buf: arena.f64s(eig_req(d, n, b).f64s)?,
+            len: d * n,
+            b,
         })
     }
 
-    /// The last computed eigenvector estimate (unit norm).
+    /// The eigenvector estimate of the smallest Ritz value (unit norm).
     pub fn vector(&self) -> &[f64] {
-        self.x
+        &self.buf[..self.len]
     }
 }
 
 /// Outcome of the eigen-solver.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EigResult {
-    /// Rayleigh quotient of the returned vector (an upper bound on lambda_min(S)).
+    /// Smallest Ritz value (an upper bound on lambda_min(S)).
     pub theta: f64,
-    /// Residual norm ||S x - theta x||.
+    /// Residual norm ||S x - theta x|| of its vector.
     pub residual: f64,
     /// Whether the residual tolerance was met.
     pub converged: bool,
@@ -148,50 +148,89 @@ pub struct EigResult {
     pub iterations: u64,
 }
 
-/// S v = v Q~ - v Lambda for a row vector v (shape r = 1).
-fn s_product<P: Problem>(
-    problem: &mut P,
+// Block kinds inside EigScratch::buf.
+const X: usize = 0;
+const AX: usize = 1;
+const W: usize = 2;
+const AW: usize = 3;
+const P: usize = 4;
+const AP: usize = 5;
+const N1: usize = 6;
+const N2: usize = 7;
+
+/// Offset of vector `k` of block kind `blk`.
+#[inline]
+fn at(blk: usize, k: usize, b: usize, len: usize) -> usize {
+    (blk * b + k) * len
+}
+
+fn dot_in(buf: &[f64], i: usize, j: usize, len: usize) -> f64 {
+    inner(&buf[i..i + len], &buf[j..j + len])
+}
+
+/// buf[dst..] += c * buf[src..] (two distinct vectors of one buffer).
+fn axpy_in(buf: &mut [f64], dst: usize, src: usize, c: f64, len: usize) {
+    for t in 0..len {
+        buf[dst + t] += c * buf[src + t];
+    }
+}
+
+/// Orthonormalize vector `v` (and its image `av`, consistently) against the unit vectors `basis`
+/// (with images), Gram-Schmidt twice. Returns false if `v` was (numerically) in their span.
+fn orthonormalize_in(
+    buf: &mut [f64],
+    v: usize,
+    av: usize,
+    basis: &[(usize, usize)],
+    len: usize,
+) -> bool {
+    let before = libm::sqrt(dot_in(buf, v, v, len));
+    for _ in 0..2 {
+        for &(q, aq) in basis {
+            let c = dot_in(buf, v, q, len);
+            axpy_in(buf, v, q, -c, len);
+            axpy_in(buf, av, aq, -c, len);
+        }
+    }
+    let nv = libm::sqrt(dot_in(buf, v, v, len));
+    if !(nv > 1e-10 * before) || !nv.is_finite() {
+        return false;
+    }
+    for t in 0..len {
+        buf[v + t] /= nv;
+        buf[av + t] /= nv;
+    }
+    true
+}
+
+/// out_vec = S * buf[v..v+len] via the scratch vector at `tmp` (the product cannot alias).
+#[allow(clippy::too_many_arguments)]
+fn s_product_in<Pr: Problem>(
+    problem: &mut Pr,
     lambda: &[f64],
     shape: Shape,
-    v: &[f64],
-    out: &mut [f64],
+    buf: &mut [f64],
+    v: usize,
+    out: usize,
+    tmp: usize,
     counters: &mut Counters,
 ) -> Result<(), OptError> {
-    problem.q_product(v, shape, out)?;
+    let len = shape.len();
+    buf.copy_within(v..v + len, tmp);
+    let (head, tail) = buf.split_at_mut(tmp);
+    problem.q_product(&tail[..len], shape, &mut head[out..out + len])?;
     counters.q_products += 1;
-    sub_block_products(v, lambda, shape, out);
+    sub_block_products(&tail[..len], lambda, shape, &mut head[out..out + len]);
     Ok(())
 }
 
-fn normalize(v: &mut [f64]) -> f64 {
-    let nv = norm(v);
-    if nv > 0.0 && nv.is_finite() {
-        for x in v.iter_mut() {
-            *x /= nv;
-        }
-    }
-    nv
-}
-
-/// Remove from `v` (and `av`) its components along the unit vectors `basis` (with images `abasis`).
-fn orthogonalize(v: &mut [f64], av: &mut [f64], basis: &[&[f64]], abasis: &[&[f64]]) {
-    for _ in 0..2 {
-        for (b, ab) in basis.iter().zip(abasis) {
-            let c = inner(v, b);
-            for ((x, ax), (bv, abv)) in v.iter_mut().zip(av.iter_mut()).zip(b.iter().zip(ab.iter()))
-            {
-                *x -= c * bv;
-                *ax -= c * abv;
-            }
-        }
-    }
-}
-
-/// Smallest eigenpair of S = Q~ - Lambda by LOBPCG (block size 1) preconditioned with the
-/// problem's preconditioner, from a seeded random start. `max_iterations` is a hard limit.
+/// Smallest eigenpair of S = Q~ - Lambda by block LOBPCG (Knyazev 2001) with the block size of the
+/// scratch, preconditioned with the problem's preconditioner, from a seeded random start. Only the
+/// smallest Ritz pair is wanted (the saddle-escape direction); the others accelerate it.
+/// `max_iterations` is a hard limit.
 #[allow(clippy::too_many_arguments)]
-pub fn min_eigenpair<P: Problem>(
-    problem: &mut P,
+pub fn min_eigenpair<Pr: Problem>(
+    problem: &mut Pr,
     lambda: &[f64],
     d: usize,
     n: usize,
@@ -201,26 +240,49 @@ pub fn min_eigenpair<P: Problem>(
     counters: &mut Counters,
     s: &mut EigScratch<'_>,
 ) -> Result<EigResult, OptError> {
+    type Cols = heapless::Vec<(usize, usize), { crate::dense::MAX_SMALL }>;
     let shape = Shape { r: 1, d, n };
+    let (len, b) = (s.len, s.b);
+    let buf = &mut *s.buf;
+    let tmp = BLOCKS * b * len;
+    // Random start block, orthonormalized, with its images.
     let mut rng = Rng::new(seed);
-    for v in s.x.iter_mut() {
-        *v = rng.normal();
-    }
-    normalize(s.x);
-    s_product(problem, lambda, shape, s.x, s.ax, counters)?;
-    let mut theta = inner(s.x, s.ax);
-    let mut have_p = false;
-    let mut residual = f64::INFINITY;
-    let mut iterations = 0u64;
-    let mut scale = libm::fabs(theta).max(1e-300);
-    while iterations < max_iterations && !problem.out_of_time() {
-        // Residual r = S x - theta x, kept in w.
-        for ((w, ax), x) in s.w.iter_mut().zip(s.ax.iter()).zip(s.x.iter()) {
-            *w = ax - theta * x;
+    let mut nx = 0usize;
+    for _ in 0..b {
+        let (xv, axv) = (at(X, nx, b, len), at(AX, nx, b, len));
+        for t in 0..len {
+            buf[xv + t] = rng.normal();
         }
-        residual = norm(s.w);
-        scale = scale.max(libm::fabs(theta));
-        if residual <= rel_tol * scale {
+        s_product_in(problem, lambda, shape, buf, xv, axv, tmp, counters)?;
+        let basis: Cols = (0..nx)
+            .map(|k| (at(X, k, b, len), at(AX, k, b, len)))
+            .collect();
+        if orthonormalize_in(buf, xv, axv, &basis, len) {
+            nx += 1;
+        }
+    }
+    if nx == 0 {
+        return Err(OptError::NonFinite);
+    }
+    let mut np = 0usize;
+    let mut iterations = 0u64;
+    let mut scale: f64 = 0.0;
+    loop {
+        let theta = dot_in(buf, at(X, 0, b, len), at(AX, 0, b, len), len);
+        // Residuals r_k = S x_k - theta_k x_k into W (the first is the one that must converge).
+        for k in 0..nx {
+            let (x, ax, w) = (at(X, k, b, len), at(AX, k, b, len), at(W, k, b, len));
+            let th = dot_in(buf, x, ax, len);
+            scale = scale.max(libm::fabs(th));
+            for t in 0..len {
+                buf[w + t] = buf[ax + t] - th * buf[x + t];
+            }
+        }
+        let residual = libm::sqrt(dot_in(buf, at(W, 0, b, len), at(W, 0, b, len), len));
+        if !theta.is_finite() || !residual.is_finite() {
+            return Err(OptError::NonFinite);
+        }
+        if residual <= rel_tol * scale.max(1e-300) {
             return Ok(EigResult {
                 theta,
                 residual,
@@ -228,40 +290,7 @@ pub fn min_eigenpair<P: Problem>(
                 iterations,
             });
         }
-        iterations += 1;
-        counters.eig_iterations += 1;
-        // Preconditioned residual.
-        s.tmp.copy_from_slice(s.w);
-        problem.precondition(s.tmp, shape, s.w)?;
-        s_product(problem, lambda, shape, s.w, s.aw, counters)?;
-        // Orthonormal basis [x, w, p] with images under S.
-        orthogonalize(s.w, s.aw, &[&*s.x], &[&*s.ax]);
-        let nw = norm(s.w);
-        let mut k = 1usize;
-        if nw > 1e-14 && nw.is_finite() {
-            for (w, aw) in s.w.iter_mut().zip(s.aw.iter_mut()) {
-                *w /= nw;
-                *aw /= nw;
-            }
-            k = 2;
-        }
-        let mut use_p = false;
-        if have_p {
-            if k == 2 {
-                orthogonalize(s.p, s.ap, &[&*s.x, &*s.w], &[&*s.ax, &*s.aw]);
-            } else {
-                orthogonalize(s.p, s.ap, &[&*s.x], &[&*s.ax]);
-            }
-            let np = norm(s.p);
-            if np > 1e-14 && np.is_finite() {
-                for (p, ap) in s.p.iter_mut().zip(s.ap.iter_mut()) {
-                    *p /= np;
-                    *ap /= np;
-                }
-                use_p = true;
-            }
-        }
-        if k == 1 && !use_p {
+        if iterations >= max_iterations || problem.out_of_time() {
             return Ok(EigResult {
                 theta,
                 residual,
@@ -269,63 +298,108 @@ pub fn min_eigenpair<P: Problem>(
                 iterations,
             });
         }
-        // Rayleigh-Ritz on the basis (orthonormal: standard symmetric eigenproblem, order <= 3).
-        let mut h = [0.0f64; 9];
-        let mut order = 0usize;
-        let mut idx = [0usize; 3];
-        idx[order] = 0;
-        order += 1;
-        if k == 2 {
-            idx[order] = 1;
-            order += 1;
+        iterations += 1;
+        counters.eig_iterations += 1;
+        // W = preconditioned residuals, orthonormalized against X and each other, with images.
+        let mut basis: Cols = (0..nx)
+            .map(|k| (at(X, k, b, len), at(AX, k, b, len)))
+            .collect();
+        let mut nw = 0usize;
+        for k in 0..nx {
+            let (src, w, aw) = (at(W, k, b, len), at(W, nw, b, len), at(AW, nw, b, len));
+            buf.copy_within(src..src + len, tmp);
+            {
+                let (head, tail) = buf.split_at_mut(tmp);
+                problem.precondition(&tail[..len], shape, &mut head[w..w + len])?;
+            }
+            s_product_in(problem, lambda, shape, buf, w, aw, tmp, counters)?;
+            if orthonormalize_in(buf, w, aw, &basis, len) {
+                let _ = basis.push((w, aw));
+                nw += 1;
+            }
         }
-        if use_p {
-            idx[order] = 2;
-            order += 1;
+        // P (previous search directions), orthonormalized against X, W and each other.
+        let mut kept_p = 0usize;
+        for k in 0..np {
+            let (src, asrc) = (at(P, k, b, len), at(AP, k, b, len));
+            let (p, ap) = (at(P, kept_p, b, len), at(AP, kept_p, b, len));
+            if k != kept_p {
+                buf.copy_within(src..src + len, p);
+                buf.copy_within(asrc..asrc + len, ap);
+            }
+            if orthonormalize_in(buf, p, ap, &basis, len) {
+                let _ = basis.push((p, ap));
+                kept_p += 1;
+            }
         }
-        {
-            let vecs: [&[f64]; 3] = [&*s.x, &*s.w, &*s.p];
-            let avecs: [&[f64]; 3] = [&*s.ax, &*s.aw, &*s.ap];
-            for a in 0..order {
-                for b in 0..order {
-                    h[b * order + a] = 0.5
-                        * (inner(vecs[idx[a]], avecs[idx[b]]) + inner(vecs[idx[b]], avecs[idx[a]]));
-                }
+        np = kept_p;
+        if nw == 0 && np == 0 {
+            return Ok(EigResult {
+                theta,
+                residual,
+                converged: false,
+                iterations,
+            });
+        }
+        // Rayleigh-Ritz: H = V^T S V on the orthonormal basis V = [X, W, P].
+        let k = basis.len();
+        let mut h = [0.0f64; crate::dense::MAX_SMALL * crate::dense::MAX_SMALL];
+        for (i, &(vi, avi)) in basis.iter().enumerate() {
+            for (j, &(vj, avj)) in basis.iter().enumerate() {
+                h[j * k + i] = 0.5 * (dot_in(buf, vi, avj, len) + dot_in(buf, vj, avi, len));
             }
         }
         let mut wv = [0.0; crate::dense::MAX_SMALL];
         let mut ev = [0.0; crate::dense::MAX_SMALL * crate::dense::MAX_SMALL];
-        crate::dense::sym_eig(&h[..order * order], order, &mut wv, &mut ev)?;
-        // Smallest eigenvalue is last (decreasing order).
-        let c = &ev[(order - 1) * order..order * order];
-        let mut coef = [0.0f64; 3];
-        for a in 0..order {
-            coef[idx[a]] = c[a];
+        crate::dense::sym_eig(&h[..k * k], k, &mut wv, &mut ev)?;
+        // Ritz vector j (ascending) is eigenvector column k - 1 - j (sym_eig sorts decreasing).
+        // New P_j = [W, P] part of the combination (into N1/N2, then P/AP); new X_j = X part + P_j.
+        for j in 0..nx {
+            let c = &ev[(k - 1 - j) * k..(k - j) * k];
+            let (n1, n2) = (at(N1, j, b, len), at(N2, j, b, len));
+            buf[n1..n1 + len].fill(0.0);
+            buf[n2..n2 + len].fill(0.0);
+            for (a, &(v, av)) in basis.iter().enumerate().skip(nx) {
+                axpy_in(buf, n1, v, c[a], len);
+                axpy_in(buf, n2, av, c[a], len);
+            }
         }
-        // New search direction p = cw w + cp p (the part outside x), then x = cx x + p.
-        for t in 0..s.x.len() {
-            let pn = coef[1] * s.w[t] + if use_p { coef[2] * s.p[t] } else { 0.0 };
-            let apn = coef[1] * s.aw[t] + if use_p { coef[2] * s.ap[t] } else { 0.0 };
-            s.p[t] = pn;
-            s.ap[t] = apn;
-            s.x[t] = coef[0] * s.x[t] + pn;
-            s.ax[t] = coef[0] * s.ax[t] + apn;
+        for j in 0..nx {
+            buf.copy_within(at(N1, j, b, len)..at(N1, j, b, len) + len, at(P, j, b, len));
+            buf.copy_within(
+                at(N2, j, b, len)..at(N2, j, b, len) + len,
+                at(AP, j, b, len),
+            );
         }
-        have_p = true;
-        let nx = norm(s.x);
-        if !(nx > 0.0) || !nx.is_finite() {
-            return Err(OptError::NonFinite);
+        np = nx;
+        for j in 0..nx {
+            let c = &ev[(k - 1 - j) * k..(k - j) * k];
+            let (n1, n2) = (at(N1, j, b, len), at(N2, j, b, len));
+            for a in 0..nx {
+                let (v, av) = basis[a];
+                axpy_in(buf, n1, v, c[a], len);
+                axpy_in(buf, n2, av, c[a], len);
+            }
         }
-        for (x, ax) in s.x.iter_mut().zip(s.ax.iter_mut()) {
-            *x /= nx;
-            *ax /= nx;
+        for j in 0..nx {
+            buf.copy_within(at(N1, j, b, len)..at(N1, j, b, len) + len, at(X, j, b, len));
+            buf.copy_within(
+                at(N2, j, b, len)..at(N2, j, b, len) + len,
+                at(AX, j, b, len),
+            );
         }
-        theta = inner(s.x, s.ax);
+        // Renormalize X against drift (the combination of orthonormal vectors is unit in exact
+        // arithmetic).
+        for j in 0..nx {
+            let (x, ax) = (at(X, j, b, len), at(AX, j, b, len));
+            let nxv = libm::sqrt(dot_in(buf, x, x, len));
+            if !(nxv > 0.0) || !nxv.is_finite() {
+                return Err(OptError::NonFinite);
+            }
+            for t in 0..len {
+                buf[x + t] /= nxv;
+                buf[ax + t] /= nxv;
+            }
+        }
     }
-    Ok(EigResult {
-        theta,
-        residual,
-        converged: false,
-        iterations,
-    })
 }

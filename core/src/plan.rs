@@ -233,7 +233,7 @@ fn plan_connected(
     let len = r_max * d * n;
     let vectors = Req::f64s(3 * len + 2 * n * d * d + n * d + n)
         .and(RtrScratch::req(r_max, d, n))
-        .and(crate::certificate::eig_req(d, n));
+        .and(crate::certificate::eig_req(d, n, opts.eig_block_size));
     cur = cur.and(vectors);
     peak = peak.or(cur);
     Ok((factors, vectors, peak))

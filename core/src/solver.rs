@@ -69,6 +69,9 @@ pub struct Options {
     pub eig_max_iterations: u64,
     /// Eigen-solver relative residual tolerance.
     pub eig_tol: f64,
+    /// LOBPCG block size (1 ..= [`crate::certificate::MAX_EIG_BLOCK`]); larger blocks converge in
+    /// fewer iterations at more products and memory per iteration.
+    pub eig_block_size: usize,
     /// Extra trust-region rounds at tighter tolerance to sharpen the bound.
     pub polish_rounds: usize,
     /// Seed for the eigen-solver start (and nothing else: output is deterministic).
@@ -89,6 +92,7 @@ impl Default for Options {
             gap_abs_tol: 1e-9,
             eig_max_iterations: 1000,
             eig_tol: 1e-4,
+            eig_block_size: 1,
             polish_rounds: 3,
             seed: 0x5e5e_5e5e,
         }
@@ -283,6 +287,9 @@ impl Options {
         if !(self.gap_tol >= 0.0) || !(self.gap_abs_tol >= 0.0) {
             return Err(SolveError::BadOptions("gap tolerances must be >= 0"));
         }
+        if self.eig_block_size == 0 || self.eig_block_size > crate::certificate::MAX_EIG_BLOCK {
+            return Err(SolveError::BadOptions("eig_block_size must be in [1, 5]"));
+        }
         if !(self.rtr.initial_radius > 0.0) {
             return Err(SolveError::BadOptions("initial radius must be > 0"));
         }
@@ -397,7 +404,7 @@ fn solve_connected_into(
     let trans = arena.f64s(n * d)?;
     let jacobi = arena.f64s(n)?;
     let mut rtr_s = RtrScratch::new(r_max, d, n, arena)?;
-    let mut eig_s = EigScratch::new(d, n, arena)?;
+    let mut eig_s = EigScratch::new(d, n, opts.eig_block_size, arena)?;
     let factors = [dm.translational.sizes(), rotf.sizes(), cert.sizes()];
 
     // Initialization (before the rotational factor becomes the preconditioner).

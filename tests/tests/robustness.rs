@@ -177,3 +177,53 @@ fn eigen_solver_budget_is_a_hard_limit() {
     assert!(r.counters.eig_iterations <= 5);
     assert!(!r.certified || r.counters.eig_iterations == 0);
 }
+
+/// Block LOBPCG: any block size reaches the same proven relaxation value on a graph whose
+/// staircase must climb, and out-of-range block sizes are typed errors.
+#[test]
+fn eigen_solver_block_sizes_agree() {
+    let g = (0..50u64)
+        .map(|seed| random_graph(3, 14, 12, 0.5, 2.0, 900 + seed, false))
+        .find(|g| {
+            let r = solve_graph(&g.graph(), &Options::default())
+                .expect("solve")
+                .report;
+            r.counters.eig_iterations > 5
+        })
+        .expect("an instance that needs saddle escapes");
+    let graph = g.graph();
+    let one = solve_graph(&graph, &Options::default()).unwrap().report;
+    for b in [2usize, 3, 5] {
+        let r = solve_graph(
+            &graph,
+            &Options {
+                eig_block_size: b,
+                ..Options::default()
+            },
+        )
+        .unwrap()
+        .report;
+        assert_eq!(r.sdp_certified, one.sdp_certified, "block {b}");
+        // Both bounds are true; both SDP values are within the gap tolerance of p*_SDP.
+        assert!(
+            (r.sdp_value - one.sdp_value).abs() <= 1e-5 * one.sdp_value.abs(),
+            "block {b}: {} vs {}",
+            r.sdp_value,
+            one.sdp_value
+        );
+        assert!(
+            r.lower_bound <= one.sdp_value * (1.0 + 1e-9)
+                && one.lower_bound <= r.sdp_value * (1.0 + 1e-9)
+        );
+    }
+    for b in [0usize, 6] {
+        let opts = Options {
+            eig_block_size: b,
+            ..Options::default()
+        };
+        assert!(matches!(
+            solve_graph(&graph, &opts),
+            Err(SolveError::BadOptions(_))
+        ));
+    }
+}

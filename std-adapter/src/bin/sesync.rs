@@ -68,6 +68,9 @@ struct SolveArgs {
     /// Hessian-vector product budget (hard limit).
     #[arg(long)]
     max_hvps: Option<u64>,
+    /// LOBPCG block size for the saddle-escape eigen-solver (1 to 5).
+    #[arg(long, default_value_t = 1)]
+    eig_block: usize,
 }
 
 /// `sesync gen` generators.
@@ -223,6 +226,7 @@ fn solve(args: &SolveArgs) -> Result<String, String> {
         r_max: args.r_max,
         eta: args.eta,
         gap_tol: args.gap_tol,
+        eig_block_size: args.eig_block,
         ..Default::default()
     };
     if let Some(seed) = args.random_init {
