@@ -175,6 +175,23 @@ fn axpy_in(buf: &mut [f64], dst: usize, src: usize, c: f64, len: usize) {
     }
 }
 
+/// Copy the first `count` vectors of two block kinds (vectors and images) onto two others.
+fn copy_blocks(
+    buf: &mut [f64],
+    from: (usize, usize),
+    to: (usize, usize),
+    count: usize,
+    b: usize,
+    len: usize,
+) {
+    for j in 0..count {
+        for (src, dst) in [(from.0, to.0), (from.1, to.1)] {
+            let s = at(src, j, b, len);
+            buf.copy_within(s..s + len, at(dst, j, b, len));
+        }
+    }
+}
+
 /// Orthonormalize vector `v` (and its image `av`, consistently) against the unit vectors `basis`
 /// (with images), Gram-Schmidt twice. Returns false if `v` was (numerically) in their span.
 fn orthonormalize_in(
@@ -364,13 +381,7 @@ pub fn min_eigenpair<Pr: Problem>(
                 axpy_in(buf, n2, av, c[a], len);
             }
         }
-        for j in 0..nx {
-            buf.copy_within(at(N1, j, b, len)..at(N1, j, b, len) + len, at(P, j, b, len));
-            buf.copy_within(
-                at(N2, j, b, len)..at(N2, j, b, len) + len,
-                at(AP, j, b, len),
-            );
-        }
+        copy_blocks(buf, (N1, N2), (P, AP), nx, b, len);
         np = nx;
         for j in 0..nx {
             let c = &ev[(k - 1 - j) * k..(k - j) * k];
@@ -381,13 +392,7 @@ pub fn min_eigenpair<Pr: Problem>(
                 axpy_in(buf, n2, av, c[a], len);
             }
         }
-        for j in 0..nx {
-            buf.copy_within(at(N1, j, b, len)..at(N1, j, b, len) + len, at(X, j, b, len));
-            buf.copy_within(
-                at(N2, j, b, len)..at(N2, j, b, len) + len,
-                at(AX, j, b, len),
-            );
-        }
+        copy_blocks(buf, (N1, N2), (X, AX), nx, b, len);
         // Renormalize X against drift (the combination of orthonormal vectors is unit in exact
         // arithmetic).
         for j in 0..nx {

@@ -150,16 +150,7 @@ fn bad_options_are_typed_errors() {
 /// at the budget and says so.
 #[test]
 fn eigen_solver_budget_is_a_hard_limit() {
-    // The first of these seeds whose staircase needs saddle escapes.
-    let g = (0..50u64)
-        .map(|seed| random_graph(3, 14, 12, 0.5, 2.0, 900 + seed, false))
-        .find(|g| {
-            let r = solve_graph(&g.graph(), &Options::default())
-                .expect("solve")
-                .report;
-            r.counters.eig_iterations > 5
-        })
-        .expect("an instance that needs saddle escapes");
+    let g = escape_instance();
     let graph = g.graph();
     let limits = WorkLimits {
         eig_iterations: 5,
@@ -182,15 +173,7 @@ fn eigen_solver_budget_is_a_hard_limit() {
 /// staircase must climb, and out-of-range block sizes are typed errors.
 #[test]
 fn eigen_solver_block_sizes_agree() {
-    let g = (0..50u64)
-        .map(|seed| random_graph(3, 14, 12, 0.5, 2.0, 900 + seed, false))
-        .find(|g| {
-            let r = solve_graph(&g.graph(), &Options::default())
-                .expect("solve")
-                .report;
-            r.counters.eig_iterations > 5
-        })
-        .expect("an instance that needs saddle escapes");
+    let g = escape_instance();
     let graph = g.graph();
     let one = solve_graph(&graph, &Options::default()).unwrap().report;
     for b in [2usize, 3, 5] {
@@ -226,4 +209,17 @@ fn eigen_solver_block_sizes_agree() {
             Err(SolveError::BadOptions(_))
         ));
     }
+}
+
+/// The first of a few high-noise graphs whose staircase needs saddle escapes.
+fn escape_instance() -> sesync_tests::random::RandomGraph {
+    (0..50u64)
+        .map(|seed| random_graph(3, 14, 12, 0.5, 2.0, 900 + seed, false))
+        .find(|g| {
+            let r = solve_graph(&g.graph(), &Options::default())
+                .expect("solve")
+                .report;
+            r.counters.eig_iterations > 5
+        })
+        .expect("an instance that needs saddle escapes")
 }
