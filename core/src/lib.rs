@@ -3,7 +3,7 @@
 //! The pipeline, in module order: [`graph`] (measurements, read by [`g2o`]) -> [`workspace`] / `plan`
 //! (all memory sized up front) -> `matrices` (the data matrices of Section 4.1) -> [`sparse`]
 //! (preallocated sparse Cholesky) -> `stiefel` (the manifold of Section 5.1) -> `trust_region` ->
-//! `staircase` -> `certificate` -> `rounding` -> `translations`.
+//! `staircase` -> `certificate` -> `rounding` -> `translations`, all driven by `solver`.
 #![no_std]
 #![forbid(unsafe_code)]
 // `!(x > 0.0)` is deliberate throughout: unlike `x <= 0.0` it also rejects NaN.
@@ -24,6 +24,7 @@ pub mod solver;
 pub mod sparse;
 pub mod staircase;
 pub mod stiefel;
+pub mod translations;
 pub mod trust_region;
 pub mod workspace;
 

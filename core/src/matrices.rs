@@ -917,32 +917,9 @@ impl<'a, 'g> DataMatrices<'a, 'g> {
         Ok(())
     }
 
-    /// t* = -vec(R V~^T L(W^tau)^+) (20) for R (d x dn column-major), gauge t_PIN = 0.
-    /// `t` receives n x d row-major (row i is t_i).
+    /// t* (20) for rotations R: see [`crate::translations::recover_translations`].
     pub fn recover_translations(&mut self, rot: &[f64], t: &mut [f64]) -> Result<(), SparseError> {
-        let (d, n) = (self.d, self.n);
-        if rot.len() < d * d * n || t.len() < d * n {
-            return Err(SparseError::DimensionMismatch {
-                expected: d * n,
-                found: t.len(),
-            });
-        }
-        let t = &mut t[..d * n];
-        t.fill(0.0);
-        // rhs = -(V~ R^T): rhs_i -= tau R_i t_e, rhs_j += tau R_i t_e.
-        for e in self.edges {
-            let (i, j) = (e.i as usize, e.j as usize);
-            for a in 0..d {
-                let mut s = 0.0;
-                for b in 0..d {
-                    s += rot[i * d * d + b * d + a] * e.t[b];
-                }
-                t[i * d + a] -= e.tau * s;
-                t[j * d + a] += e.tau * s;
-            }
-        }
-        t[PIN * d..PIN * d + d].fill(0.0);
-        self.translational.solve(t, d)
+        crate::translations::recover_translations(self, rot, t)
     }
 }
 
