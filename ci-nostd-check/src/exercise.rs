@@ -74,14 +74,7 @@ const QUARTER_TURN: [f64; 9] = [0.0, 1.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
 
 /// Build a small 2D graph (a square loop plus a separate edge), find its components, use an arena.
 pub fn run() -> Result<Report, Failure> {
-    let mut edges = [Edge {
-        i: 0,
-        j: 0,
-        r: [0.0; 9],
-        t: [0.0; 3],
-        kappa: 0.0,
-        tau: 0.0,
-    }; M];
+    let mut edges = [Edge::ZERO; M];
     let mut ids = [0u64; N];
     let mut poses = [None::<Pose>; N];
     let mut table = [0u32; id_table_len(N)];
@@ -168,14 +161,7 @@ pub fn run() -> Result<Report, Failure> {
     // The whole SE-Sync pipeline on this graph: plan, solve both components, certify. The data
     // are exact (a closed square of quarter turns), so the estimate must be proven optimal.
     let opts = Options::default();
-    let mut edge_scratch = [Edge {
-        i: 0,
-        j: 0,
-        r: [0.0; 9],
-        t: [0.0; 3],
-        kappa: 0.0,
-        tau: 0.0,
-    }; M];
+    let mut edge_scratch = [Edge::ZERO; M];
     let plan = {
         let mut sf = [0f64; 2048];
         let mut si = [0u32; 2048];

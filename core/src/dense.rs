@@ -127,6 +127,21 @@ pub fn sym_eig(
     Ok(())
 }
 
+/// A^T A (d x d, column-major) of the r x d column-major block `a`.
+fn gram(a: &[f64], r: usize, d: usize) -> [f64; MAX_D * MAX_D] {
+    let mut g = [0.0f64; MAX_D * MAX_D];
+    for p in 0..d {
+        for q in 0..d {
+            let mut s = 0.0;
+            for i in 0..r {
+                s += a[p * r + i] * a[q * r + i];
+            }
+            g[q * d + p] = s;
+        }
+    }
+    g
+}
+
 /// Polar factor of the r x d block `a` (column-major, leading dimension r), written to `out`:
 /// a (a^T a)^{-1/2}, the closest matrix with orthonormal columns (Stiefel projection).
 pub fn stiefel_projection(
@@ -138,16 +153,7 @@ pub fn stiefel_projection(
     if d > MAX_D || r > MAX_SMALL || a.len() < r * d || out.len() < r * d {
         return Err(DenseError::TooLarge);
     }
-    let mut g = [0.0f64; MAX_D * MAX_D];
-    for p in 0..d {
-        for q in 0..d {
-            let mut s = 0.0;
-            for i in 0..r {
-                s += a[p * r + i] * a[q * r + i];
-            }
-            g[q * d + p] = s;
-        }
-    }
+    let g = gram(a, r, d);
     let mut w = [0.0; MAX_SMALL];
     let mut v = [0.0; MAX_SMALL * MAX_SMALL];
     sym_eig(&g[..d * d], d, &mut w, &mut v)?;
@@ -200,16 +206,7 @@ pub fn nearest_rotation(m: &[f64], d: usize, out: &mut [f64]) -> Result<(), Dens
     // SVD via the eigen-decomposition of m^T m = V S^2 V^T, then U_k = m v_k / s_k; the smallest
     // singular direction is completed by a cross product / orthogonal complement so a rank-deficient
     // input still yields a rotation.
-    let mut g = [0.0f64; MAX_D * MAX_D];
-    for p in 0..d {
-        for q in 0..d {
-            let mut s = 0.0;
-            for i in 0..d {
-                s += m[p * d + i] * m[q * d + i];
-            }
-            g[q * d + p] = s;
-        }
-    }
+    let g = gram(m, d, d);
     let mut w = [0.0; MAX_SMALL];
     let mut v = [0.0; MAX_SMALL * MAX_SMALL];
     sym_eig(&g[..d * d], d, &mut w, &mut v)?;

@@ -32,6 +32,16 @@ pub struct Edge {
 }
 
 impl Edge {
+    /// An all-zero placeholder for filling caller buffers (not a valid measurement).
+    pub const ZERO: Edge = Edge {
+        i: 0,
+        j: 0,
+        r: [0.0; 9],
+        t: [0.0; 3],
+        kappa: 0.0,
+        tau: 0.0,
+    };
+
     /// Entry (row, col) of R~_ij for dimension `d`.
     #[inline]
     pub fn rot(&self, d: usize, row: usize, col: usize) -> f64 {

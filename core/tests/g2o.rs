@@ -11,14 +11,7 @@ use sesync_core::g2o::{
 use sesync_core::graph::id_table_len;
 use sesync_core::{Edge, GraphStorage, ParseError, ParseErrorKind, Pose};
 
-const ZERO_EDGE: Edge = Edge {
-    i: 0,
-    j: 0,
-    r: [0.0; 9],
-    t: [0.0; 3],
-    kappa: 0.0,
-    tau: 0.0,
-};
+const ZERO_EDGE: Edge = Edge::ZERO;
 
 /// A graph read into owned buffers: everything `finish` produced, plus the summary.
 #[derive(Debug)]

@@ -107,14 +107,7 @@ fn filled<T: Copy>(len: usize, value: T, what: &str) -> Result<Vec<T>, String> {
     Ok(v)
 }
 
-const BLANK_EDGE: Edge = Edge {
-    i: 0,
-    j: 0,
-    r: [0.0; 9],
-    t: [0.0; 3],
-    kappa: 0.0,
-    tau: 0.0,
-};
+const BLANK_EDGE: Edge = Edge::ZERO;
 
 /// A placeholder report for the per-component slots.
 pub fn blank_report() -> Report {

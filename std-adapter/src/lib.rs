@@ -374,14 +374,7 @@ pub fn read_graph_from_bytes(bytes: &[u8], opts: &ReadOptions) -> Result<LoadedG
         problem: LoadProblem::Graph(g),
     };
     let c = count(bytes, opts);
-    let blank = Edge {
-        i: 0,
-        j: 0,
-        r: [0.0; 9],
-        t: [0.0; 3],
-        kappa: 0.0,
-        tau: 0.0,
-    };
+    let blank = Edge::ZERO;
     let mut edges = vec![blank; c.edges];
     let mut ids = vec![0u64; c.vertices];
     let mut poses = if c.any_vertex_line {

@@ -13,14 +13,7 @@ const V3: &str = "VERTEX_SE3:QUAT 0 0 0 0 0 0 0 1";
 const E2: &str = "EDGE_SE2 0 1 1 0 0 1 0 0 1 0 1";
 const E3: &str = "EDGE_SE3:QUAT 0 1 1 0 0 0 0 0 1 1 0 0 0 0 0 1 0 0 0 0 1 0 0 0 1 0 0 1 0 1";
 
-const BLANK_EDGE: Edge = Edge {
-    i: 0,
-    j: 0,
-    r: [0.0; 9],
-    t: [0.0; 3],
-    kappa: 0.0,
-    tau: 0.0,
-};
+const BLANK_EDGE: Edge = Edge::ZERO;
 
 /// `template` with the whitespace-separated fields at the given indices replaced (tag = field 0).
 fn with(template: &str, changes: &[(usize, &str)]) -> String {
