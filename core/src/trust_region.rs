@@ -329,13 +329,15 @@ fn tcg<P: Problem>(
     y: &[f64],
     lambda: &[f64],
     grad: &[f64],
+    pgrad: &[f64],
     radius: f64,
     s: &mut TcgVecs<'_>,
 ) -> Result<TcgOut, OptError> {
     s.eta.fill(0.0);
     s.heta.fill(0.0);
     s.res.copy_from_slice(grad);
-    ctx.precon(y, s.res, s.z)?;
+    // The caller already preconditioned the gradient for its stopping test.
+    s.z.copy_from_slice(pgrad);
     let mut z_r = inner(s.z, s.res);
     let mut d_pd = z_r;
     let mut e_pd = 0.0;
@@ -466,7 +468,7 @@ pub fn rtr<P: Problem>(
         }
         iterations += 1;
         ctx.counters.rtr_iterations += 1;
-        let out = tcg(&mut ctx, opts, y, lambda, grad, radius, &mut vecs)?;
+        let out = tcg(&mut ctx, opts, y, lambda, grad, tmp, radius, &mut vecs)?;
         // Model decrease: -<grad, eta> - 1/2 <eta, Hess eta>.
         let model_decrease = -inner(grad, vecs.eta) - 0.5 * inner(vecs.eta, vecs.heta);
         retract(y, vecs.eta, shape, y_new)?;
