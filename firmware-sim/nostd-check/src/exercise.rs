@@ -1,5 +1,5 @@
-//! Calls into `sesync-core` shared by the two check programs: `ci-nostd-check` (x86_64 Linux) includes
-//! this file as a module, and `ci-cortex-m` includes it with `#[path = ...]`. Only `core` is used, all
+//! Calls into `sesync-core` shared by the two check programs: `nostd-check` (x86_64 Linux) includes
+//! this file as a module, and `cortex-m7` includes it with `#[path = ...]`. Only `core` is used, all
 //! memory is on the stack, and inputs go through `black_box` so the calls are not folded away.
 //!
 //! Extend it as the core grows (g2o reader, sparse Cholesky, ...): add a step, check its result, and

@@ -1,10 +1,10 @@
 //! sesync-core on a Cortex-M7 (QEMU mps2-an500): runs the shared exercise (see
-//! `../ci-nostd-check/src/exercise.rs`), prints the result over semihosting and exits QEMU with
+//! `../nostd-check/src/exercise.rs`), prints the result over semihosting and exits QEMU with
 //! status 0 on success, 1 on a failed step or a panic (panic-semihosting with `exit`).
 #![no_std]
 #![no_main]
 
-#[path = "../../ci-nostd-check/src/exercise.rs"]
+#[path = "../../nostd-check/src/exercise.rs"]
 mod exercise;
 
 use cortex_m_rt::entry;
@@ -16,7 +16,7 @@ fn main() -> ! {
     match exercise::run() {
         Ok(r) => {
             hprintln!(
-                "ci-cortex-m: ok: n={} m={} components={} arena high water={} f64 + {} idx; \
+                "cortex-m7: ok: n={} m={} components={} arena high water={} f64 + {} idx; \
                  certified SE-Sync solve: cost {:e}, workspace {} bytes (= plan); \
                  usize is {} bits; stack high water {} bytes",
                 r.n,
@@ -32,7 +32,7 @@ fn main() -> ! {
             debug::exit(debug::EXIT_SUCCESS);
         }
         Err(f) => {
-            hprintln!("ci-cortex-m: FAILED: {:?} (code {})", f, f.code());
+            hprintln!("cortex-m7: FAILED: {:?} (code {})", f, f.code());
             debug::exit(debug::EXIT_FAILURE);
         }
     }

@@ -33,14 +33,14 @@ pub extern "C" fn main(_argc: i32, _argv: *const *const u8) -> i32 {
         Ok(r) => {
             let _ = writeln!(
                 out,
-                "ci-nostd-check: ok: n={} m={} components={} arena high water={} f64 + {} idx",
+                "nostd-check: ok: n={} m={} components={} arena high water={} f64 + {} idx",
                 r.n, r.m, r.components, r.high_water.0, r.high_water.1
             );
             out.flush();
             0
         }
         Err(f) => {
-            let _ = writeln!(out, "ci-nostd-check: FAILED: {f:?}");
+            let _ = writeln!(out, "nostd-check: FAILED: {f:?}");
             out.flush();
             f.code()
         }
@@ -50,7 +50,7 @@ pub extern "C" fn main(_argc: i32, _argv: *const *const u8) -> i32 {
 #[panic_handler]
 fn panic(info: &core::panic::PanicInfo<'_>) -> ! {
     let mut out = Out::default();
-    let _ = writeln!(out, "ci-nostd-check: panic: {info}");
+    let _ = writeln!(out, "nostd-check: panic: {info}");
     out.flush();
     // SAFETY: _exit takes no pointers and ends the process.
     unsafe { _exit(101) }
