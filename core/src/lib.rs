@@ -19,6 +19,7 @@ pub mod g2o;
 pub mod graph;
 pub mod matrices;
 pub mod plan;
+pub mod problem;
 pub mod rounding;
 pub mod solver;
 pub mod sparse;

@@ -82,7 +82,7 @@ pub fn evaluate<P: Problem>(
     counters: &mut Counters,
 ) -> Result<f64, OptError> {
     let len = shape.len();
-    problem.q_product(&y[..len], shape, &mut ctx.yq[..len])?;
+    let f = problem.cost(&y[..len], shape, &mut ctx.yq[..len])?;
     counters.q_products += 1;
     lambda_blocks(
         &y[..len],
@@ -90,12 +90,7 @@ pub fn evaluate<P: Problem>(
         shape,
         &mut ctx.lambda[..shape.n * shape.d * shape.d],
     );
-    let f = inner(&y[..len], &ctx.yq[..len]);
-    if f.is_finite() {
-        Ok(f)
-    } else {
-        Err(OptError::NonFinite)
-    }
+    Ok(f)
 }
 
 fn budget_left<P: Problem>(problem: &mut P, c: &Counters, l: &WorkLimits) -> bool {

@@ -4,44 +4,13 @@
 //! The problem is reached through [`Problem`] (products with Q~ and the preconditioner); the
 //! manifold geometry is [`crate::stiefel`]. All vectors are caller scratch ([`RtrScratch`]).
 
-use crate::dense::DenseError;
 use crate::graph::MAX_D;
-use crate::stiefel::{axpy, inner, project_tangent, retract, sub_block_products, sym_block, Shape};
+use crate::problem::{check_finite, euclidean_gradient};
+use crate::stiefel::{axpy, inner, project_tangent, retract, sym_block, Shape};
 use crate::workspace::{Arena, OutOfMemory, Req};
 
-/// Failures inside the optimizer: only bad numbers or a failed linear solve can cause them.
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub enum OptError {
-    /// A small dense kernel failed (non-finite iterate).
-    Dense(DenseError),
-    /// A cost or product was not finite.
-    NonFinite,
-    /// A sparse solve in a product or preconditioner failed.
-    Solve,
-}
-
-impl From<DenseError> for OptError {
-    fn from(e: DenseError) -> Self {
-        OptError::Dense(e)
-    }
-}
-
-/// What the optimizer needs from the problem: products with the data matrix and a preconditioner.
-pub trait Problem {
-    /// out = X Q~ for X of the given shape (r x dn, column-major).
-    fn q_product(&mut self, x: &[f64], shape: Shape, out: &mut [f64]) -> Result<(), OptError>;
-    /// out = X P^{-1}, an approximation of X Q~^{-1} (before projection to the tangent space).
-    fn precondition(&mut self, x: &[f64], shape: Shape, out: &mut [f64]) -> Result<(), OptError>;
-    /// Microseconds on the problem's clock (0 when it has none).
-    fn now_us(&mut self) -> u64 {
-        0
-    }
-    /// Whether the wall-time budget is spent (checked at every outer and inner iteration).
-    fn out_of_time(&mut self) -> bool {
-        false
-    }
-}
+/// The problem interface lives with the problem; re-exported here, where the optimizer consumes it.
+pub use crate::problem::{Clock, NoClock, OptError, Problem};
 
 /// Trust-region settings (defaults: the reference implementation's known-good values).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -120,22 +89,6 @@ impl WorkLimits {
         eig_iterations: u64::MAX,
         time_us: u64::MAX,
     };
-}
-
-/// A monotone clock in microseconds (firmware: a cycle counter; host: `Instant`). Used for phase
-/// timings and the wall-time budget; the core never reads time any other way.
-pub trait Clock {
-    /// Microseconds since an arbitrary origin.
-    fn micros(&mut self) -> u64;
-}
-
-/// A clock that always reads 0: no timings, no time budget.
-pub struct NoClock;
-
-impl Clock for NoClock {
-    fn micros(&mut self) -> u64 {
-        0
-    }
 }
 
 /// Work done so far (monotone counters).
@@ -256,18 +209,8 @@ pub fn lambda_blocks(y: &[f64], yq: &[f64], shape: Shape, out: &mut [f64]) {
 
 /// grad F(Y) = Proj_Y(2 Y Q~) (42), from Y Q~.
 fn gradient(y: &[f64], yq: &[f64], shape: Shape, grad: &mut [f64]) {
-    for (g, v) in grad.iter_mut().zip(yq) {
-        *g = 2.0 * v;
-    }
+    euclidean_gradient(yq, grad);
     project_tangent(y, grad, shape);
-}
-
-fn check_finite(x: f64) -> Result<f64, OptError> {
-    if x.is_finite() {
-        Ok(x)
-    } else {
-        Err(OptError::NonFinite)
-    }
 }
 
 struct Ctx<'p, P: Problem> {
@@ -286,13 +229,9 @@ impl<P: Problem> Ctx<'_, P> {
         v: &[f64],
         out: &mut [f64],
     ) -> Result<(), OptError> {
-        self.problem.q_product(v, self.shape, out)?;
+        self.problem.hessian_product(v, lambda, self.shape, out)?;
         self.counters.q_products += 1;
         self.counters.hvps += 1;
-        sub_block_products(v, lambda, self.shape, out);
-        for o in out.iter_mut() {
-            *o *= 2.0;
-        }
         project_tangent(y, out, self.shape);
         Ok(())
     }
@@ -304,9 +243,9 @@ impl<P: Problem> Ctx<'_, P> {
     }
 
     fn cost(&mut self, y: &[f64], yq: &mut [f64]) -> Result<f64, OptError> {
-        self.problem.q_product(y, self.shape, yq)?;
+        let f = self.problem.cost(y, self.shape, yq)?;
         self.counters.q_products += 1;
-        check_finite(inner(y, yq))
+        Ok(f)
     }
 
     fn hvp_budget_left(&self) -> bool {

@@ -1,0 +1,206 @@
+//! The SE-Sync problem on the Stiefel product St(d, r)^n (Problem 9): minimize F(Y) = tr(Q~ Y^T Y).
+//!
+//! Manopt-style, the optimizer ([`crate::trust_region`], and the staircase and certificate built on
+//! it) sees the problem only through [`Problem`]: the product with Q~ ([`Problem::q_product`]),
+//! from which the cost ([`Problem::cost`]), the Euclidean gradient ([`euclidean_gradient`]) and the
+//! Hessian-vector product ([`Problem::hessian_product`]) follow, and the preconditioner
+//! ([`Problem::precondition`]). The Riemannian side (projections, retraction) is [`crate::stiefel`].
+//!
+//! [`SeSync`] is the instance the solver runs: Q~ products through [`DataMatrices`] (23), and the
+//! preconditioner of [`Preconditioner`], prepared by [`prepare_preconditioner`].
+
+use crate::dense::DenseError;
+use crate::graph::Edge;
+use crate::matrices::{
+    connection_laplacian_lambda_max, connection_laplacian_norm_bound, fill_rotational,
+    DataMatrices, Factor,
+};
+use crate::sparse::SparseError;
+use crate::stiefel::{inner, sub_block_products, Shape};
+
+/// Failures inside the optimizer: only bad numbers or a failed linear solve can cause them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum OptError {
+    /// A small dense kernel failed (non-finite iterate).
+    Dense(DenseError),
+    /// A cost or product was not finite.
+    NonFinite,
+    /// A sparse solve in a product or preconditioner failed.
+    Solve,
+}
+
+impl From<DenseError> for OptError {
+    fn from(e: DenseError) -> Self {
+        OptError::Dense(e)
+    }
+}
+
+/// A monotone clock in microseconds (firmware: a cycle counter; host: `Instant`). Used for phase
+/// timings and the wall-time budget; the core never reads time any other way.
+pub trait Clock {
+    /// Microseconds since an arbitrary origin.
+    fn micros(&mut self) -> u64;
+}
+
+/// A clock that always reads 0: no timings, no time budget.
+pub struct NoClock;
+
+impl Clock for NoClock {
+    fn micros(&mut self) -> u64 {
+        0
+    }
+}
+
+/// What the optimizer needs from the problem: products with the data matrix and a preconditioner.
+pub trait Problem {
+    /// out = X Q~ for X of the given shape (r x dn, column-major).
+    fn q_product(&mut self, x: &[f64], shape: Shape, out: &mut [f64]) -> Result<(), OptError>;
+    /// out = X P^{-1}, an approximation of X Q~^{-1} (before projection to the tangent space).
+    fn precondition(&mut self, x: &[f64], shape: Shape, out: &mut [f64]) -> Result<(), OptError>;
+    /// Microseconds on the problem's clock (0 when it has none).
+    fn now_us(&mut self) -> u64 {
+        0
+    }
+    /// Whether the wall-time budget is spent (checked at every outer and inner iteration).
+    fn out_of_time(&mut self) -> bool {
+        false
+    }
+    /// The cost F(Y) = <Y, Y Q~>, leaving Y Q~ in `yq` (the gradient and Lambda are formed from it).
+    fn cost(&mut self, y: &[f64], shape: Shape, yq: &mut [f64]) -> Result<f64, OptError> {
+        self.q_product(y, shape, yq)?;
+        check_finite(inner(y, yq))
+    }
+    /// out = 2 (V Q~ - V Lambda): the Hessian-vector product (43) before the projection onto the
+    /// tangent space at Y, with Lambda = SymBlockDiag(Y^T Y Q~) (n blocks of d x d).
+    fn hessian_product(
+        &mut self,
+        v: &[f64],
+        lambda: &[f64],
+        shape: Shape,
+        out: &mut [f64],
+    ) -> Result<(), OptError> {
+        self.q_product(v, shape, out)?;
+        sub_block_products(v, lambda, shape, out);
+        for o in out.iter_mut() {
+            *o *= 2.0;
+        }
+        Ok(())
+    }
+}
+
+/// The Euclidean gradient 2 Y Q~ of F, from Y Q~ (the Riemannian gradient (42) is its projection).
+pub fn euclidean_gradient(yq: &[f64], grad: &mut [f64]) {
+    for (g, v) in grad.iter_mut().zip(yq) {
+        *g = 2.0 * v;
+    }
+}
+
+/// `x` if it is finite, else [`OptError::NonFinite`].
+pub fn check_finite(x: f64) -> Result<f64, OptError> {
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(OptError::NonFinite)
+    }
+}
+
+/// Preconditioner of the trust-region subproblem.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum Preconditioner {
+    /// None.
+    Identity,
+    /// Inverse of the diagonal of L(G~rho).
+    Jacobi,
+    /// Cholesky of L(G~rho) + (lambda_max / 1e6) I (the reference's default).
+    RegularizedCholesky,
+}
+
+/// Factor the regularized preconditioner L(G~rho) + (lambda_max / 1e6) I into `rotf` and fill the
+/// Jacobi diagonal. `scratch` (>= 2 d n entries) holds the power iteration's vectors.
+///
+/// The reference's regularization: lambda_max(L(G~rho)) / 1e6, lambda_max by power iteration
+/// (falling back to the Gershgorin bound if the estimate is not positive).
+pub fn prepare_preconditioner(
+    d: usize,
+    n: usize,
+    edges: &[Edge],
+    rotf: &mut Factor<'_>,
+    jacobi: &mut [f64],
+    scratch: &mut [f64],
+) -> Result<(), SparseError> {
+    let estimate = {
+        let (v, w) = scratch.split_at_mut(d * n);
+        connection_laplacian_lambda_max(d, n, edges, 30, v, w)
+    };
+    let lam_max = if estimate > 0.0 && estimate.is_finite() {
+        estimate
+    } else {
+        connection_laplacian_norm_bound(d, n, edges, jacobi)
+    };
+    fill_rotational(&rotf.pattern, d, n, edges, lam_max / 1e6, rotf.values);
+    rotf.factor()?;
+    jacobi.fill(0.0);
+    for e in edges {
+        jacobi[e.i as usize] += e.kappa;
+        jacobi[e.j as usize] += e.kappa;
+    }
+    Ok(())
+}
+
+/// The SE-Sync instance of the optimizer's problem: products with Q~ and the preconditioner.
+pub struct SeSync<'s, 'a, 'g> {
+    /// The data matrices (Q~ products, translation recovery).
+    pub dm: &'s mut DataMatrices<'a, 'g>,
+    /// The factored preconditioner (see [`prepare_preconditioner`]).
+    pub precond: &'s mut Factor<'a>,
+    /// Which preconditioner to apply.
+    pub kind: Preconditioner,
+    /// Diagonal of L(G~rho) (per pose; the Jacobi preconditioner).
+    pub jacobi: &'s [f64],
+    /// The caller's clock.
+    pub clock: &'s mut dyn Clock,
+    /// Wall-time budget end on `clock` (u64::MAX: none).
+    pub deadline_us: u64,
+}
+
+impl Problem for SeSync<'_, '_, '_> {
+    fn now_us(&mut self) -> u64 {
+        self.clock.micros()
+    }
+
+    fn out_of_time(&mut self) -> bool {
+        self.deadline_us != u64::MAX && self.clock.micros() >= self.deadline_us
+    }
+
+    fn q_product(&mut self, x: &[f64], shape: Shape, out: &mut [f64]) -> Result<(), OptError> {
+        self.dm
+            .q_product(x, shape.r, out)
+            .map_err(|_| OptError::Solve)
+    }
+
+    fn precondition(&mut self, x: &[f64], shape: Shape, out: &mut [f64]) -> Result<(), OptError> {
+        let len = shape.len();
+        match self.kind {
+            Preconditioner::Identity => out[..len].copy_from_slice(&x[..len]),
+            Preconditioner::Jacobi => {
+                let bs = shape.block();
+                for i in 0..shape.n {
+                    let s = 1.0 / self.jacobi[i];
+                    for k in 0..bs {
+                        out[i * bs + k] = x[i * bs + k] * s;
+                    }
+                }
+            }
+            Preconditioner::RegularizedCholesky => {
+                // X P^{-1}: solve P Z^T = X^T; Y^T row-major (dn x r) is Y column-major in memory.
+                out[..len].copy_from_slice(&x[..len]);
+                self.precond
+                    .solve(&mut out[..len], shape.r)
+                    .map_err(|_| OptError::Solve)?;
+            }
+        }
+        Ok(())
+    }
+}

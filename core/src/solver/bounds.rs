@@ -1,0 +1,199 @@
+//! Lower bounds that are true: the smallest shift eta for which lambda_min(S) >= -eta is proven, and
+//! the bound F(Y) - (eta + floor) d n it gives (notes-certificate.md).
+
+use super::{Options, SolveError};
+use crate::certificate::{rounding_floor, test_shift, ShiftTest};
+use crate::graph::Edge;
+use crate::staircase::StairCtx;
+
+/// A proven bound and the shift behind it.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Bound {
+    pub lower_bound: f64,
+    pub proven_eta: f64,
+    pub floor: f64,
+    pub rigorous_lower_bound: f64,
+}
+
+impl Bound {
+    const NONE: Bound = Bound {
+        lower_bound: f64::NEG_INFINITY,
+        proven_eta: f64::INFINITY,
+        floor: 0.0,
+        rigorous_lower_bound: f64::NEG_INFINITY,
+    };
+}
+
+/// Shift tests on the certificate factor, remembering which shift the factor now holds.
+struct ShiftSearch<'e> {
+    d: usize,
+    n: usize,
+    edges: &'e [Edge],
+    /// The shift of the factorization now held by the certificate factor, if it succeeded.
+    last: Option<f64>,
+}
+
+impl ShiftSearch<'_> {
+    /// Whether lambda_min(S) >= -eta is proven (one numeric factorization).
+    fn test(&mut self, eta: f64, ctx: &mut StairCtx<'_, '_>) -> Result<bool, SolveError> {
+        let (d, n, edges) = (self.d, self.n, self.edges);
+        let r =
+            test_shift(ctx.cert, d, n, edges, ctx.lambda, eta, None).map_err(SolveError::Sparse)?;
+        let ok = matches!(r, ShiftTest::Proven { .. });
+        self.last = ok.then_some(eta);
+        Ok(ok)
+    }
+
+    /// The certificate held at opts.eta: shifts down to `target` (what the gap tolerance needs) are
+    /// tried by log-bisection, each a numeric refactorization of the same symbolic analysis.
+    fn smallest(
+        &mut self,
+        ctx: &mut StairCtx<'_, '_>,
+        opts: &Options,
+        target: f64,
+        fresh: bool,
+    ) -> Result<Option<f64>, SolveError> {
+        let mut best = None;
+        let mut hi = opts.eta;
+        // The staircase proved eta at this very point unless polishing has moved it since.
+        if fresh || self.test(hi, ctx)? {
+            best = Some(hi);
+            if target < hi {
+                if self.test(target, ctx)? {
+                    best = Some(target);
+                } else {
+                    let mut lo = target; // failed
+                    for _ in 0..6 {
+                        let mid = libm::sqrt(lo * hi);
+                        if self.test(mid, ctx)? {
+                            hi = mid;
+                            best = Some(mid);
+                        } else {
+                            lo = mid;
+                        }
+                    }
+                }
+            }
+        }
+        Ok(best)
+    }
+
+    /// No certificate at opts.eta: larger shifts still give a true (loose) bound.
+    fn loose(
+        &mut self,
+        ctx: &mut StairCtx<'_, '_>,
+        opts: &Options,
+        sdp_value: f64,
+    ) -> Result<Option<f64>, SolveError> {
+        let mut eta = opts.eta.max(1e-6) * 10.0;
+        let scale = libm::fabs(sdp_value).max(1.0);
+        for _ in 0..12 {
+            if self.test(eta, ctx)? {
+                return Ok(Some(eta));
+            }
+            eta *= 10.0;
+            if eta > 1e12 * scale {
+                break;
+            }
+        }
+        Ok(None)
+    }
+}
+
+/// The smallest provable shift and its lower bound F(Y) - eta_proven d n (notes-certificate.md).
+///
+/// When the certificate at opts.eta held, shifts down to the one the gap tolerance needs are tried
+/// (log-bisection, each a numeric refactorization of the same symbolic analysis). When it did not,
+/// larger shifts are tried so that even an uncertified result carries a true (loose) bound.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn best_bound(
+    ctx: &mut StairCtx<'_, '_>,
+    edges: &[Edge],
+    d: usize,
+    n: usize,
+    sdp_value: f64,
+    cost: f64,
+    opts: &Options,
+    verified: bool,
+    fresh: bool,
+    allowed: f64,
+    amplification: f64,
+) -> Result<Bound, SolveError> {
+    let dn = (d * n) as f64;
+    // The gap budget asks for eta d n + floor d n + (cost - F(Y)) <= allowed; 10% of it is left for
+    // the rounding gap cost - F(Y) (at roundoff level when the relaxation is exact).
+    let room = 0.9 * allowed - (cost - sdp_value).max(0.0);
+    let mut search = ShiftSearch {
+        d,
+        n,
+        edges,
+        last: None,
+    };
+    let best = if verified {
+        // Aim at 80% of the room so that a small a priori floor fits beside the shift. When the
+        // rounding gap alone exceeds the budget (inexact relaxation), still sharpen the bound on
+        // p*_SDP to the gap tolerance relative to F(Y).
+        let want = if room > 0.0 {
+            0.8 * room
+        } else {
+            0.9 * opts.gap_tol * libm::fabs(sdp_value)
+        };
+        let target = (want / dn).min(opts.eta).max(opts.eta * 1e-14);
+        search.smallest(ctx, opts, target, fresh)?
+    } else {
+        search.loose(ctx, opts, sdp_value)?
+    };
+    let Some(eta) = best else {
+        return Ok(Bound::NONE);
+    };
+    // The floor belongs to the factorization at `eta`: refactor only if another one came after
+    // (deterministic: it succeeds again).
+    if search.last != Some(eta) && !search.test(eta, ctx)? {
+        return Ok(Bound::NONE);
+    }
+    // The floor of the explicit matrix is what the bound uses; the floor carried through the Schur
+    // complement by norm bounds (floor_schur) is fully rigorous but far looser, reported apart.
+    // A floor below half of what the budget leaves beside eta needs no a posteriori residual.
+    let enough = 0.5 * (room / dn - eta).max(0.0);
+    let (floor, floor_schur) = rounding_floor(
+        ctx.cert,
+        d,
+        n,
+        edges,
+        ctx.lambda,
+        eta,
+        amplification,
+        enough,
+    );
+    let mut bound = (eta + floor, floor, eta + floor_schur);
+    // If the floor pushed the bound past the budget, try once more with the floor taken off the
+    // shift (the floor hardly depends on the shift).
+    let eta2 = room / dn - 1.1 * floor;
+    if verified && bound.0 * dn > room && eta2 > 0.0 && eta2 < eta {
+        if let ShiftTest::Proven {
+            eta,
+            floor,
+            floor_schur,
+        } = test_shift(
+            ctx.cert,
+            d,
+            n,
+            edges,
+            ctx.lambda,
+            eta2,
+            Some((amplification, 0.0)),
+        )
+        .map_err(SolveError::Sparse)?
+        {
+            if eta + floor < bound.0 {
+                bound = (eta + floor, floor, eta + floor_schur);
+            }
+        }
+    }
+    Ok(Bound {
+        lower_bound: sdp_value - bound.0 * dn,
+        proven_eta: bound.0,
+        floor: bound.1,
+        rigorous_lower_bound: sdp_value - bound.2 * dn,
+    })
+}

@@ -1,0 +1,118 @@
+//! Solver options: the starting point, the preconditioner, tolerances and hard work limits.
+
+use super::SolveError;
+use crate::staircase::StairOptions;
+use crate::trust_region::{RtrOptions, WorkLimits};
+
+pub use crate::problem::Preconditioner;
+
+/// Starting point of the staircase.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum Initialization {
+    /// Chordal relaxation lifted to rank r0 (default).
+    Chordal,
+    /// A uniformly random point of St(d, r0)^n from this seed.
+    Random(u64),
+}
+
+/// Solver options; defaults follow the reference implementation.
+#[derive(Clone, Copy, Debug)]
+pub struct Options {
+    /// First staircase rank (>= d).
+    pub r0: usize,
+    /// Last staircase rank (<= [`crate::dense::MAX_SMALL`]).
+    pub r_max: usize,
+    /// Starting point.
+    pub init: Initialization,
+    /// Preconditioner.
+    pub preconditioner: Preconditioner,
+    /// Trust-region settings.
+    pub rtr: RtrOptions,
+    /// Hard limits on total work.
+    pub limits: WorkLimits,
+    /// Certification threshold: sdp_certified means lambda_min(S) >= -eta was proven.
+    pub eta: f64,
+    /// Relative suboptimality within which the rounded estimate is called certified.
+    pub gap_tol: f64,
+    /// Absolute suboptimality (objective units) that also counts as certified: for costs near
+    /// zero (noise-free data) no relative bound is possible. Default 1e-9.
+    pub gap_abs_tol: f64,
+    /// Eigen-solver iterations per saddle escape.
+    pub eig_max_iterations: u64,
+    /// Eigen-solver relative residual tolerance.
+    pub eig_tol: f64,
+    /// LOBPCG block size (1 ..= [`crate::certificate::MAX_EIG_BLOCK`]); larger blocks converge in
+    /// fewer iterations at more products and memory per iteration.
+    pub eig_block_size: usize,
+    /// Extra trust-region rounds at tighter tolerance to sharpen the bound.
+    pub polish_rounds: usize,
+    /// Seed for the eigen-solver start (and nothing else: output is deterministic).
+    pub seed: u64,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            r0: 5,
+            r_max: 10,
+            init: Initialization::Chordal,
+            preconditioner: Preconditioner::RegularizedCholesky,
+            rtr: RtrOptions::default(),
+            limits: WorkLimits::UNLIMITED,
+            eta: 1e-3,
+            gap_tol: 1e-6,
+            gap_abs_tol: 1e-9,
+            eig_max_iterations: 1000,
+            eig_tol: 1e-4,
+            eig_block_size: 1,
+            polish_rounds: 3,
+            seed: 0x5e5e_5e5e,
+        }
+    }
+}
+
+impl Options {
+    /// The suboptimality gap within which an estimate of cost `cost` counts as certified.
+    pub fn allowed_gap(&self, cost: f64) -> f64 {
+        (self.gap_tol * libm::fabs(cost)).max(self.gap_abs_tol)
+    }
+
+    /// Check ranges (r0, r_max, eta, tolerances) for dimension d.
+    pub fn validate(&self, d: usize) -> Result<(), SolveError> {
+        if self.r0 < d {
+            return Err(SolveError::BadOptions("r0 must be at least d"));
+        }
+        if self.r_max < self.r0 || self.r_max > crate::dense::MAX_SMALL {
+            return Err(SolveError::BadOptions("r_max must be in [r0, 16]"));
+        }
+        if !(self.eta >= 0.0 && self.eta.is_finite()) {
+            return Err(SolveError::BadOptions("eta must be finite and >= 0"));
+        }
+        if !(self.gap_tol >= 0.0) || !(self.gap_abs_tol >= 0.0) {
+            return Err(SolveError::BadOptions("gap tolerances must be >= 0"));
+        }
+        if self.eig_block_size == 0 || self.eig_block_size > crate::certificate::MAX_EIG_BLOCK {
+            return Err(SolveError::BadOptions("eig_block_size must be in [1, 5]"));
+        }
+        if !(self.rtr.initial_radius > 0.0) {
+            return Err(SolveError::BadOptions("initial radius must be > 0"));
+        }
+        Ok(())
+    }
+}
+
+impl Options {
+    /// The staircase's share of the options.
+    pub(super) fn staircase(&self) -> StairOptions {
+        StairOptions {
+            r_max: self.r_max,
+            eta: self.eta,
+            rtr: self.rtr,
+            limits: self.limits,
+            eig_max_iterations: self.eig_max_iterations,
+            eig_tol: self.eig_tol,
+            seed: self.seed,
+        }
+    }
+}

@@ -1,0 +1,142 @@
+//! What a solve established: its [`Status`], the [`Report`] and the phase [`Timings`].
+//!
+//! Two claims are kept apart: `sdp_certified` (lambda_min(S) >= -eta was proven, so the relaxation
+//! is solved and `lower_bound` is valid) and `certified` (in addition the rounded estimate is within
+//! the gap tolerance of that bound, so it is proven globally optimal).
+
+use crate::matrices::FactorSizes;
+use crate::staircase::StairEnd;
+use crate::trust_region::Counters;
+
+/// What the solver could establish.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum Status {
+    /// The estimate is proven globally optimal (within `gap_tol`).
+    GloballyOptimal,
+    /// The relaxation is solved (valid lower bound) but rounding leaves a real gap: the rounded
+    /// cost exceeds the SDP value F(Y) by more than the gap tolerance (the relaxation is not exact).
+    RelaxationNotExact,
+    /// The relaxation is solved and rounding attains the SDP value, but the provable bound is looser
+    /// than the gap tolerance (the floating-point floor of the factorization, or the budget, did not
+    /// allow a small enough shift). Cost and lower bound are both true; optimality is not proven.
+    GapAboveTolerance,
+    /// The certificate failed at the largest allowed rank.
+    MaxRankReached,
+    /// A work limit ran out first.
+    BudgetExhausted,
+    /// No usable direction of negative curvature was found after a failed certificate.
+    EigenSolverFailed,
+}
+
+/// Microseconds per phase, from the caller's [`crate::problem::Clock`] (all zero with
+/// [`crate::problem::NoClock`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Timings {
+    /// Data matrices, symbolic and numeric factorizations, initialization, preconditioner.
+    pub init_us: u64,
+    /// Staircase optimization (trust region and saddle escapes), without verification.
+    pub optimize_us: u64,
+    /// Certificate factorizations and eigen-solves.
+    pub verify_us: u64,
+    /// Rounding, translation recovery and the rounded cost.
+    pub round_us: u64,
+}
+
+/// Result of one connected component (or a whole connected graph).
+#[derive(Clone, Copy, Debug)]
+pub struct Report {
+    /// What was established.
+    pub status: Status,
+    /// lambda_min(S) >= -eta proven: `lower_bound` is valid and the relaxation is solved.
+    pub sdp_certified: bool,
+    /// The estimate is proven globally optimal within `gap_tol`.
+    pub certified: bool,
+    /// Objective (11) of the returned estimate, F(Q~ R^T R).
+    pub cost: f64,
+    /// F(Q~ Y^T Y) at the final staircase point (an upper bound on p*_SDP).
+    pub sdp_value: f64,
+    /// A proven lower bound on the optimum (negative infinity when none was proven).
+    pub lower_bound: f64,
+    /// The shift eta (rounding bound included) for which lambda_min(S) >= -eta was proven.
+    pub proven_eta: f64,
+    /// The part of `proven_eta` that bounds the factorization's rounding error.
+    pub rounding_floor: f64,
+    /// A lower bound that also covers the amplification of translational rounding through the
+    /// Schur complement (by norm bounds): fully rigorous in floating point, usually far looser.
+    pub rigorous_lower_bound: f64,
+    /// Tighter trust-region rounds run to sharpen the bound.
+    pub polish_rounds: usize,
+    /// cost - lower_bound.
+    pub gap: f64,
+    /// (cost - lower_bound) / |cost|.
+    pub relative_gap: f64,
+    /// Final staircase rank.
+    pub rank: usize,
+    /// Numerical rank of the final Y (singular values above 1e-6 of the largest).
+    pub solution_rank: usize,
+    /// Work done.
+    pub counters: Counters,
+    /// Factor sizes (translational, rotational, certificate).
+    pub factors: [FactorSizes; 3],
+    /// Time per phase.
+    pub timings: Timings,
+}
+
+impl Report {
+    /// A placeholder (no solve yet): nothing certified, no bound, zero work.
+    pub const BLANK: Report = Report {
+        status: Status::BudgetExhausted,
+        sdp_certified: false,
+        certified: false,
+        cost: f64::NAN,
+        sdp_value: f64::NAN,
+        lower_bound: f64::NEG_INFINITY,
+        proven_eta: f64::INFINITY,
+        rounding_floor: 0.0,
+        rigorous_lower_bound: f64::NEG_INFINITY,
+        polish_rounds: 0,
+        gap: f64::INFINITY,
+        relative_gap: f64::INFINITY,
+        rank: 0,
+        solution_rank: 0,
+        counters: Counters {
+            staircase_levels: 0,
+            rtr_iterations: 0,
+            hvps: 0,
+            cg_iterations: 0,
+            q_products: 0,
+            eig_iterations: 0,
+        },
+        factors: [FactorSizes {
+            dim: 0,
+            nnz_a: 0,
+            nnz_l: 0,
+        }; 3],
+        timings: Timings {
+            init_us: 0,
+            optimize_us: 0,
+            verify_us: 0,
+            round_us: 0,
+        },
+    };
+}
+
+impl Status {
+    /// The status of an estimate: proven optimal when `certified`, else why not, from how the
+    /// staircase ended and whether rounding left more than the allowed gap above F(Y) (`inexact`).
+    pub(super) fn of(certified: bool, end: StairEnd, inexact: bool) -> Status {
+        if certified {
+            Status::GloballyOptimal
+        } else {
+            match end {
+                StairEnd::Verified if inexact => Status::RelaxationNotExact,
+                StairEnd::Verified => Status::GapAboveTolerance,
+                StairEnd::MaxRank => Status::MaxRankReached,
+                StairEnd::Budget => Status::BudgetExhausted,
+                StairEnd::EigenSolver => Status::EigenSolverFailed,
+            }
+        }
+    }
+}
