@@ -4,7 +4,7 @@ use nalgebra::DMatrix;
 use sesync_core::error::Buffer;
 use sesync_core::sparse::{
     amd, etree, permute_rows, solve_req, unpermute_rows, CscRef, NumericCholesky, Ordering,
-    SparseError, SymbolicCholesky, NONE,
+    SparseError, SymbolicCholesky, SymbolicSlots, NONE,
 };
 use sesync_core::workspace::{Arena, Req};
 
@@ -340,6 +340,59 @@ fn refactor_with_new_values() {
         num.factor(sym, v).unwrap();
         assert_eq!(d1, num.d());
     });
+}
+
+/// An analysis without A's pattern kept (slots carved first, A built in a scope that is released):
+/// filling C in place through `position` gives the same factor, bit for bit, as scattering A.
+#[test]
+fn compact_analysis_fills_in_place() {
+    let mut rng = Rng(77);
+    let m = random_block_spd(&mut rng, 15, 4, 0.2);
+    let n = m.n;
+    let (cp, ri, v) = m.upper();
+    let reference = with_factor(&m, Ordering::Amd, |sym, num, v| {
+        num.factor(sym, v).unwrap();
+        (num.d().to_vec(), num.l_values().to_vec())
+    });
+    let req = SymbolicCholesky::persistent_req_of(n, ri.len(), false)
+        .and(SymbolicCholesky::analyze_req(n, ri.len()));
+    assert!(req.idx < SymbolicCholesky::total_req(n, ri.len()).idx);
+    let (mut fb, mut ib) = buffers(req);
+    let mut arena = Arena::new(&mut fb, &mut ib);
+    let slots = SymbolicSlots::carve(n, ri.len(), false, &mut arena).unwrap();
+    let kept = arena.in_use();
+    let sym = {
+        let mut scope = arena.scope();
+        let a = CscRef::new(n, n, &cp, &ri, &v);
+        slots.analyze(a, Ordering::Amd, &mut scope).unwrap()
+    };
+    // Nothing of the analysis' scratch stays behind, and the map is not there.
+    assert_eq!(arena.in_use(), kept);
+    assert!(!sym.has_map());
+    assert_eq!(sym.nnz_a(), ri.len());
+    let (mut fb2, mut ib2) = buffers(NumericCholesky::req(&sym));
+    let mut arena2 = Arena::new(&mut fb2, &mut ib2);
+    let mut num = NumericCholesky::new(&sym, &mut arena2).unwrap();
+    // Scattering needs the map.
+    assert_eq!(num.factor(&sym, &v), Err(SparseError::SymbolicMismatch));
+    let c = num.c_values_mut();
+    c.fill(f64::NAN);
+    for j in 0..n {
+        for p in cp[j] as usize..cp[j + 1] as usize {
+            let q = sym.position(ri[p] as usize, j).unwrap();
+            assert_eq!(sym.position(j, ri[p] as usize), Some(q), "either triangle");
+            c[q] = v[p];
+        }
+    }
+    // Entries outside the pattern and out of range have no position.
+    let missing = (0..n)
+        .flat_map(|j| (0..n).map(move |i| (i, j)))
+        .find(|&(i, j)| !m.has(i, j))
+        .unwrap();
+    assert_eq!(sym.position(missing.0, missing.1), None);
+    assert_eq!(sym.position(n, 0), None);
+    num.factor_filled(&sym).unwrap();
+    assert_eq!(reference, (num.d().to_vec(), num.l_values().to_vec()));
 }
 
 /// The original column the dense LDL^T of P A P^T first fails at.

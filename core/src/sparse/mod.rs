@@ -15,7 +15,7 @@ pub mod symbolic;
 pub use csc::{CscMut, CscRef};
 pub use numeric::NumericCholesky;
 pub use solve::{permute_rows, solve_req, unpermute_rows};
-pub use symbolic::{Ordering, SymbolicCholesky};
+pub use symbolic::{Ordering, SymbolicCholesky, SymbolicSlots};
 
 use crate::error::Buffer;
 use crate::workspace::{Arena, OutOfMemory};

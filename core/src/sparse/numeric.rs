@@ -95,8 +95,24 @@ impl<'a> NumericCholesky<'a> {
                 found: a_values.len(),
             });
         }
-        self.factored = false;
+        if !sym.has_map() {
+            return Err(SparseError::SymbolicMismatch);
+        }
         self.scatter(sym, a_values);
+        self.factor_filled(sym)
+    }
+
+    /// C's values (entry order of `sym.permuted_pattern()`), to fill in place through
+    /// [`SymbolicCholesky::position`] before [`Self::factor_filled`]. Marks the factor stale.
+    pub fn c_values_mut(&mut self) -> &mut [f64] {
+        self.factored = false;
+        self.c_values
+    }
+
+    /// Factors the values already in C (see [`Self::c_values_mut`]): no copy of A is kept.
+    pub fn factor_filled(&mut self, sym: &SymbolicCholesky<'_>) -> Result<(), SparseError> {
+        self.check_symbolic(sym)?;
+        self.factored = false;
         self.mark.fill(NONE);
         self.y.fill(0.0);
         let l_col_ptr = sym.l_col_ptr();

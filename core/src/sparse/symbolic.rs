@@ -56,10 +56,18 @@ impl<'a> SymbolicCholesky<'a> {
 
     /// Arrays that stay in the arena for the life of the analysis.
     pub const fn persistent_req(n: usize, nnz_upper: usize) -> Req {
+        Self::persistent_req_of(n, nnz_upper, true)
+    }
+
+    /// [`Self::persistent_req`] with or without the map from A's entries to C's (`keep_map`); an
+    /// analysis without it is filled in place through [`Self::position`].
+    pub const fn persistent_req_of(n: usize, nnz_upper: usize, keep_map: bool) -> Req {
+        let map = if keep_map { nnz_upper } else { 0 };
         Req::idx(
             n.saturating_mul(5)
                 .saturating_add(2)
-                .saturating_add(nnz_upper.saturating_mul(2)),
+                .saturating_add(nnz_upper)
+                .saturating_add(map),
         )
     }
 
@@ -94,47 +102,27 @@ impl<'a> SymbolicCholesky<'a> {
         arena: &mut Arena<'a>,
     ) -> Result<Self, SparseError> {
         a.validate_upper()?;
-        let n = a.ncols;
-        let nnz = a.nnz();
+        let (n, nnz) = (a.ncols, a.nnz());
         arena.check(Self::total_req(n, nnz))?;
         if let Ordering::Given(p) = ordering {
             // Validate before anything persistent is carved, so a bad order costs no memory.
             super::scoped(arena, |s| check_perm(p, n, s.idx(n)?))?;
         }
-        let perm = arena.idx(n)?;
-        let iperm = arena.idx(n)?;
-        let c_col_ptr = arena.idx(n + 1)?;
-        let c_row_idx = arena.idx(nnz)?;
-        let a_to_c = arena.idx(nnz)?;
-        let parent = arena.idx(n)?;
-        let l_col_ptr = arena.idx(n + 1)?;
-        match ordering {
-            Ordering::Amd => {
-                amd::order(&a, perm, arena)?;
-            }
-            Ordering::Natural => {
-                for (k, p) in perm.iter_mut().enumerate() {
-                    *p = k as u32;
-                }
-            }
-            Ordering::Given(p) => perm.copy_from_slice(p),
+        let slots = SymbolicSlots::carve(n, nnz, true, arena)?;
+        slots.analyze(a, ordering, arena)
+    }
+
+    /// Position in C's entries of entry (i, j) of A (either triangle), if it is in the pattern.
+    /// Lets a caller fill C's values directly, without A's pattern or values (binary search in
+    /// column max(i', j') of C, rows sorted).
+    pub fn position(&self, i: usize, j: usize) -> Option<usize> {
+        if i >= self.n || j >= self.n {
+            return None;
         }
-        invert_perm(perm, iperm)?;
-        super::scoped(arena, |s| {
-            permute_upper(&a, iperm, c_col_ptr, c_row_idx, a_to_c, s)
-        })?;
-        let c = CscRef::pattern(n, c_col_ptr, c_row_idx);
-        super::scoped(arena, |s| tree_and_pointers(&c, parent, l_col_ptr, s))?;
-        Ok(SymbolicCholesky {
-            n,
-            perm,
-            iperm,
-            c_col_ptr,
-            c_row_idx,
-            a_to_c,
-            parent,
-            l_col_ptr,
-        })
+        let (r, c) = new_position(self.iperm, i, j);
+        let (lo, hi) = (self.c_col_ptr[c] as usize, self.c_col_ptr[c + 1] as usize);
+        let rows = self.c_row_idx.get(lo..hi)?;
+        rows.binary_search(&(r as u32)).ok().map(|k| lo + k)
     }
 
     /// Matrix order.
@@ -144,7 +132,7 @@ impl<'a> SymbolicCholesky<'a> {
 
     /// Stored entries of the analysed upper triangle (the length of a values array).
     pub fn nnz_a(&self) -> usize {
-        self.a_to_c.len()
+        self.c_col_ptr[self.n] as usize
     }
 
     /// Entries of L strictly below the diagonal (unit diagonal implicit, D stored apart).
@@ -177,9 +165,110 @@ impl<'a> SymbolicCholesky<'a> {
         CscRef::pattern(self.n, self.c_col_ptr, self.c_row_idx)
     }
 
-    /// Position in C's entries of each entry of A.
+    /// Position in C's entries of each entry of A (empty for an analysis without the map).
     pub fn a_to_c(&self) -> &'a [u32] {
         self.a_to_c
+    }
+
+    /// Whether A's entries can be scattered into C (the analysis kept the map).
+    pub fn has_map(&self) -> bool {
+        self.a_to_c.len() == self.nnz_a()
+    }
+}
+
+/// The persistent arrays of an analysis, carved before it runs: the caller may then build A's
+/// pattern in a scope that is released after [`SymbolicSlots::analyze`] (see
+/// [`SymbolicCholesky::position`]).
+pub struct SymbolicSlots<'a> {
+    n: usize,
+    nnz: usize,
+    perm: &'a mut [u32],
+    iperm: &'a mut [u32],
+    c_col_ptr: &'a mut [u32],
+    c_row_idx: &'a mut [u32],
+    a_to_c: &'a mut [u32],
+    parent: &'a mut [u32],
+    l_col_ptr: &'a mut [u32],
+}
+
+impl<'a> SymbolicSlots<'a> {
+    /// Storage for an analysis of order n with `nnz` upper entries
+    /// ([`SymbolicCholesky::persistent_req_of`]).
+    pub fn carve(
+        n: usize,
+        nnz: usize,
+        keep_map: bool,
+        arena: &mut Arena<'a>,
+    ) -> Result<Self, SparseError> {
+        arena.check(SymbolicCholesky::persistent_req_of(n, nnz, keep_map))?;
+        Ok(SymbolicSlots {
+            n,
+            nnz,
+            perm: arena.idx(n)?,
+            iperm: arena.idx(n)?,
+            c_col_ptr: arena.idx(n + 1)?,
+            c_row_idx: arena.idx(nnz)?,
+            a_to_c: arena.idx(if keep_map { nnz } else { 0 })?,
+            parent: arena.idx(n)?,
+            l_col_ptr: arena.idx(n + 1)?,
+        })
+    }
+
+    /// Analyse `a` (upper triangle, of the carved order and size) with scratch from `scratch`.
+    pub fn analyze(
+        self,
+        a: CscRef<'_>,
+        ordering: Ordering<'_>,
+        scratch: &mut Arena<'_>,
+    ) -> Result<SymbolicCholesky<'a>, SparseError> {
+        a.validate_upper()?;
+        let n = self.n;
+        if a.ncols != n || a.nnz() != self.nnz {
+            return Err(SparseError::DimensionMismatch {
+                expected: self.nnz,
+                found: a.nnz(),
+            });
+        }
+        let SymbolicSlots {
+            perm,
+            iperm,
+            c_col_ptr,
+            c_row_idx,
+            a_to_c,
+            parent,
+            l_col_ptr,
+            ..
+        } = self;
+        match ordering {
+            Ordering::Amd => {
+                amd::order(&a, perm, scratch)?;
+            }
+            Ordering::Natural => {
+                for (k, p) in perm.iter_mut().enumerate() {
+                    *p = k as u32;
+                }
+            }
+            Ordering::Given(p) => {
+                check_len(p.len(), n)?;
+                perm.copy_from_slice(p)
+            }
+        }
+        invert_perm(perm, iperm)?;
+        super::scoped(scratch, |s| {
+            permute_upper(&a, iperm, c_col_ptr, c_row_idx, a_to_c, s)
+        })?;
+        let c = CscRef::pattern(n, c_col_ptr, c_row_idx);
+        super::scoped(scratch, |s| tree_and_pointers(&c, parent, l_col_ptr, s))?;
+        Ok(SymbolicCholesky {
+            n,
+            perm,
+            iperm,
+            c_col_ptr,
+            c_row_idx,
+            a_to_c,
+            parent,
+            l_col_ptr,
+        })
     }
 }
 
@@ -251,7 +340,9 @@ fn permute_upper(
             let q = cursor[c] as usize;
             cursor[c] += 1;
             c_row_idx[q] = r as u32;
-            a_to_c[bucket_src[t] as usize] = q as u32;
+            if let Some(slot) = a_to_c.get_mut(bucket_src[t] as usize) {
+                *slot = q as u32;
+            }
         }
     }
     Ok(())
