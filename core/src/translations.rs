@@ -36,3 +36,10 @@ pub fn recover_translations(
     t[PIN * d..PIN * d + d].fill(0.0);
     dm.translational.solve(t, d)
 }
+
+impl DataMatrices<'_, '_> {
+    /// t* (20) for rotations R: see [`recover_translations`].
+    pub fn recover_translations(&mut self, rot: &[f64], t: &mut [f64]) -> Result<(), SparseError> {
+        recover_translations(self, rot, t)
+    }
+}

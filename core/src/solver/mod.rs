@@ -6,7 +6,7 @@
 //! first (`components`). What the caller sets is [`Options`]; what it gets back is a [`Report`].
 //!
 //! The steps are `#[inline(always)]`: one frame, as when they were one function, keeps the
-//! firmware's measured stack high-water (firmware-sim) where it was.
+//! firmware's measured stack high-water (firmware-sim) close to where it was.
 
 mod bounds;
 mod components;

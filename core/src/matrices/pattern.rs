@@ -1,0 +1,210 @@
+//! Sparsity patterns: the upper triangle of each of the three symmetric matrices, in CSC, and the
+//! assembly of values into them.
+
+use super::PIN;
+use crate::graph::Edge;
+use crate::sparse::CscRef;
+use crate::workspace::{Arena, OutOfMemory, Req};
+
+/// A symmetric sparsity pattern: upper triangle, CSC, rows sorted and unique within columns.
+#[derive(Clone, Copy, Debug)]
+pub struct Pattern<'a> {
+    /// Order of the matrix.
+    pub dim: usize,
+    /// Column pointers (dim + 1).
+    pub col_ptr: &'a [u32],
+    /// Row indices.
+    pub row_idx: &'a [u32],
+}
+
+impl<'a> Pattern<'a> {
+    /// Number of stored entries.
+    pub fn nnz(&self) -> usize {
+        self.row_idx.len()
+    }
+
+    /// Position of entry (row, col) with row <= col, if in the pattern.
+    pub fn position(&self, row: usize, col: usize) -> Option<usize> {
+        let (row, col) = if row <= col { (row, col) } else { (col, row) };
+        let lo = *self.col_ptr.get(col)? as usize;
+        let hi = *self.col_ptr.get(col + 1)? as usize;
+        let rows = self.row_idx.get(lo..hi)?;
+        rows.binary_search(&(row as u32)).ok().map(|k| lo + k)
+    }
+
+    /// The CSC view with `values`.
+    pub fn with_values<'v>(&self, values: &'v [f64]) -> CscRef<'v>
+    where
+        'a: 'v,
+    {
+        CscRef {
+            nrows: self.dim,
+            ncols: self.dim,
+            col_ptr: self.col_ptr,
+            row_idx: self.row_idx,
+            values,
+        }
+    }
+}
+
+/// Which of the project's three symmetric matrices.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// L(W^tau) (12a) with vertex PIN pinned: n x n.
+    Translational,
+    /// The rotation block L(G~rho) (13) with full diagonal d x d blocks: dn x dn.
+    Rotational,
+    /// The explicit certificate form of M (17b) with the translation of PIN pinned: (n + dn).
+    Certificate,
+}
+
+/// Order of a matrix of `kind`.
+pub fn kind_dim(kind: Kind, d: usize, n: usize) -> usize {
+    match kind {
+        Kind::Translational => n,
+        Kind::Rotational => d * n,
+        Kind::Certificate => n + d * n,
+    }
+}
+
+/// Call `f(row, col)` for every upper-triangle entry of the pattern of `kind` (duplicates allowed).
+fn for_each_entry(kind: Kind, d: usize, n: usize, edges: &[Edge], f: &mut dyn FnMut(usize, usize)) {
+    let rot0 = match kind {
+        Kind::Translational => 0,
+        Kind::Rotational => 0,
+        Kind::Certificate => n,
+    };
+    if kind != Kind::Rotational {
+        // Translation block: diagonal everywhere, off-diagonals of edges not touching PIN.
+        for k in 0..n {
+            f(k, k);
+        }
+        for e in edges {
+            let (i, j) = (e.i as usize, e.j as usize);
+            if i != PIN && j != PIN {
+                f(i.min(j), i.max(j));
+            }
+        }
+    }
+    if kind != Kind::Translational {
+        // Rotation block: full d x d diagonal blocks (Sigma, Lambda are dense blocks) and edge blocks.
+        for k in 0..n {
+            for a in 0..d {
+                for b in a..d {
+                    f(rot0 + d * k + a, rot0 + d * k + b);
+                }
+            }
+        }
+        for e in edges {
+            let (lo, hi) = if e.i < e.j {
+                (e.i as usize, e.j as usize)
+            } else {
+                (e.j as usize, e.i as usize)
+            };
+            for a in 0..d {
+                for b in 0..d {
+                    f(rot0 + d * lo + a, rot0 + d * hi + b);
+                }
+            }
+        }
+    }
+    if kind == Kind::Certificate {
+        // Coupling block V~ (14): rows i and j, columns of tail i's rotation; pinned row skipped.
+        for e in edges {
+            let i = e.i as usize;
+            for t in [i, e.j as usize] {
+                if t != PIN {
+                    for a in 0..d {
+                        f(t, rot0 + d * i + a);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Upper bound on entries (duplicates included) the pattern builder stores for `kind`.
+pub fn pattern_bound(kind: Kind, d: usize, n: usize, m: usize) -> usize {
+    let tr = n + m;
+    let rot = n * d * (d + 1) / 2 + m * d * d;
+    match kind {
+        Kind::Translational => tr,
+        Kind::Rotational => rot,
+        Kind::Certificate => tr + rot + 2 * m * d,
+    }
+}
+
+/// Memory of [`build_pattern`]: column pointers and the (duplicate-including) row buffer.
+pub fn pattern_req(kind: Kind, d: usize, n: usize, m: usize) -> Req {
+    Req::idx(kind_dim(kind, d, n) + 1 + pattern_bound(kind, d, n, m))
+}
+
+/// Build the pattern of `kind` in the arena: count, fill, then sort and deduplicate each column.
+pub fn build_pattern<'a>(
+    kind: Kind,
+    d: usize,
+    n: usize,
+    edges: &[Edge],
+    arena: &mut Arena<'a>,
+) -> Result<Pattern<'a>, OutOfMemory> {
+    let dim = kind_dim(kind, d, n);
+    let col_ptr = arena.idx(dim + 1)?;
+    let mut total = 0usize;
+    for_each_entry(kind, d, n, edges, &mut |_, c| {
+        col_ptr[c + 1] += 1;
+        total += 1;
+    });
+    for c in 0..dim {
+        col_ptr[c + 1] += col_ptr[c];
+    }
+    let rows = arena.idx(total)?;
+    // Fill using col_ptr[c] as the insertion cursor, then shift back.
+    for_each_entry(kind, d, n, edges, &mut |r, c| {
+        let p = col_ptr[c] as usize;
+        rows[p] = r as u32;
+        col_ptr[c] += 1;
+    });
+    for c in (1..=dim).rev() {
+        col_ptr[c] = col_ptr[c - 1];
+    }
+    col_ptr[0] = 0;
+    // Sort and compact each column (write position never passes read position).
+    let mut write = 0usize;
+    for c in 0..dim {
+        let (lo, hi) = (col_ptr[c] as usize, col_ptr[c + 1] as usize);
+        rows[lo..hi].sort_unstable();
+        col_ptr[c] = write as u32;
+        let mut last = u32::MAX;
+        for p in lo..hi {
+            let r = rows[p];
+            if r != last {
+                rows[write] = r;
+                write += 1;
+                last = r;
+            }
+        }
+    }
+    col_ptr[dim] = write as u32;
+    let (rows, _unused) = rows.split_at_mut(write);
+    Ok(Pattern {
+        dim,
+        col_ptr,
+        row_idx: rows,
+    })
+}
+
+/// Add `v` at (row, col) of a symmetric matrix stored by its upper triangle.
+#[inline]
+pub(super) fn add(p: &Pattern<'_>, out: &mut Out<'_>, row: usize, col: usize, v: f64) {
+    // Every entry written here is generated by `for_each_entry`, so it is in the pattern.
+    if let Some(k) = p.position(row, col) {
+        out.values[k] += if out.abs { libm::fabs(v) } else { v };
+    }
+}
+
+/// Destination of an assembly: the values, or (`abs`) the sums of the terms' absolute values,
+/// which bound the rounding error of the assembly itself.
+pub(super) struct Out<'v> {
+    pub values: &'v mut [f64],
+    pub abs: bool,
+}
