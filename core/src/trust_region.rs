@@ -142,9 +142,13 @@ pub struct RtrResult {
     pub iterations: u64,
 }
 
-/// Scratch vectors for [`rtr`], each of r_max * d * n entries, plus two n*d*d block buffers.
+/// Scratch vectors for [`rtr`]: seven of r * d * n entries and one n*d*d block buffer.
+///
+/// Seven is what the iteration needs at once: the gradient, the step eta and H eta, and tCG's
+/// residual, preconditioned residual, direction and H direction. The candidate point and its
+/// Y Q~ reuse tCG's residual and direction once tCG has returned, and the preconditioned gradient
+/// of the stopping test is tCG's first preconditioned residual.
 pub struct RtrScratch<'a> {
-    yq: &'a mut [f64],
     grad: &'a mut [f64],
     eta: &'a mut [f64],
     heta: &'a mut [f64],
@@ -152,13 +156,10 @@ pub struct RtrScratch<'a> {
     z: &'a mut [f64],
     delta: &'a mut [f64],
     hdelta: &'a mut [f64],
-    y_new: &'a mut [f64],
-    yq_new: &'a mut [f64],
-    tmp: &'a mut [f64],
     lambda: &'a mut [f64],
 }
 
-const RTR_VECTORS: usize = 11;
+const RTR_VECTORS: usize = 7;
 
 impl<'a> RtrScratch<'a> {
     /// Memory for rank up to `r_max`.
@@ -174,7 +175,6 @@ impl<'a> RtrScratch<'a> {
     ) -> Result<Self, OutOfMemory> {
         let len = r_max * d * n;
         Ok(RtrScratch {
-            yq: arena.f64s(len)?,
             grad: arena.f64s(len)?,
             eta: arena.f64s(len)?,
             heta: arena.f64s(len)?,
@@ -182,9 +182,6 @@ impl<'a> RtrScratch<'a> {
             z: arena.f64s(len)?,
             delta: arena.f64s(len)?,
             hdelta: arena.f64s(len)?,
-            y_new: arena.f64s(len)?,
-            yq_new: arena.f64s(len)?,
-            tmp: arena.f64s(len)?,
             lambda: arena.f64s(n * d * d)?,
         })
     }
@@ -268,15 +265,13 @@ fn tcg<P: Problem>(
     y: &[f64],
     lambda: &[f64],
     grad: &[f64],
-    pgrad: &[f64],
     radius: f64,
     s: &mut TcgVecs<'_>,
 ) -> Result<TcgOut, OptError> {
     s.eta.fill(0.0);
     s.heta.fill(0.0);
     s.res.copy_from_slice(grad);
-    // The caller already preconditioned the gradient for its stopping test.
-    s.z.copy_from_slice(pgrad);
+    // s.z holds the preconditioned gradient: the caller computed it for its stopping test.
     let mut z_r = inner(s.z, s.res);
     let mut d_pd = z_r;
     let mut e_pd = 0.0;
@@ -367,11 +362,7 @@ pub fn rtr<P: Problem>(
         counters,
         limits,
     };
-    let yq = &mut scratch.yq[..len];
     let grad = &mut scratch.grad[..len];
-    let y_new = &mut scratch.y_new[..len];
-    let yq_new = &mut scratch.yq_new[..len];
-    let tmp = &mut scratch.tmp[..len];
     let lambda = &mut scratch.lambda[..shape.n * shape.d * shape.d];
     let mut vecs = TcgVecs {
         eta: &mut scratch.eta[..len],
@@ -381,9 +372,11 @@ pub fn rtr<P: Problem>(
         delta: &mut scratch.delta[..len],
         hdelta: &mut scratch.hdelta[..len],
     };
-    let mut f = ctx.cost(y, yq)?;
-    gradient(y, yq, shape, grad);
-    lambda_blocks(y, yq, shape, lambda);
+    // Y Q~ lives in tCG's direction buffer and a candidate point in its residual buffer: both are
+    // free whenever tCG is not running.
+    let mut f = ctx.cost(y, vecs.delta)?;
+    gradient(y, vecs.delta, shape, grad);
+    lambda_blocks(y, vecs.delta, shape, lambda);
     let mut grad_norm = libm::sqrt(inner(grad, grad));
     let mut radius = opts.initial_radius;
     let mut iterations = 0u64;
@@ -391,8 +384,8 @@ pub fn rtr<P: Problem>(
         if grad_norm < opts.grad_tol {
             break RtrStop::Gradient;
         }
-        ctx.precon(y, grad, tmp)?;
-        let pg = libm::sqrt(inner(grad, tmp).max(0.0));
+        ctx.precon(y, grad, vecs.z)?;
+        let pg = libm::sqrt(inner(grad, vecs.z).max(0.0));
         if pg < opts.precon_grad_tol {
             break RtrStop::PreconditionedGradient;
         }
@@ -407,11 +400,11 @@ pub fn rtr<P: Problem>(
         }
         iterations += 1;
         ctx.counters.rtr_iterations += 1;
-        let out = tcg(&mut ctx, opts, y, lambda, grad, tmp, radius, &mut vecs)?;
+        let out = tcg(&mut ctx, opts, y, lambda, grad, radius, &mut vecs)?;
         // Model decrease: -<grad, eta> - 1/2 <eta, Hess eta>.
         let model_decrease = -inner(grad, vecs.eta) - 0.5 * inner(vecs.eta, vecs.heta);
-        retract(y, vecs.eta, shape, y_new)?;
-        let f_new = ctx.cost(y_new, yq_new)?;
+        retract(y, vecs.eta, shape, vecs.res)?;
+        let f_new = ctx.cost(vecs.res, vecs.delta)?;
         let actual = f - f_new;
         // Rounding guard as in Manopt: near convergence both decreases are at roundoff level.
         let guard = 1e-12 * libm::fabs(f).max(1.0);
@@ -424,12 +417,11 @@ pub fn rtr<P: Problem>(
             radius *= opts.grow;
         }
         if accepted {
-            y.copy_from_slice(y_new);
-            yq.copy_from_slice(yq_new);
+            y.copy_from_slice(vecs.res);
             let f_old = f;
             f = f_new;
-            gradient(y, yq, shape, grad);
-            lambda_blocks(y, yq, shape, lambda);
+            gradient(y, vecs.delta, shape, grad);
+            lambda_blocks(y, vecs.delta, shape, lambda);
             grad_norm = libm::sqrt(inner(grad, grad));
             if (f_old - f) / libm::fabs(f_old).max(1e-300) < opts.rel_decrease_tol {
                 break RtrStop::RelativeDecrease;
