@@ -14,4 +14,6 @@ pub fn datasets_dir() -> Option<PathBuf> {
 
 pub mod dense;
 pub mod random;
+/// The interior-point SDP reference (Clarabel + system OpenBLAS): `--features sdp`.
+#[cfg(feature = "sdp")]
 pub mod sdp;

@@ -1,6 +1,7 @@
 //! An independent interior-point solution of the semidefinite relaxation, Problem 7 (32):
 //! min tr(Q Z) s.t. Z PSD (dn x dn), every d x d diagonal block of Z equal to I_d,
-//! solved with Clarabel (feature `sdp-openblas`, system OpenBLAS).
+//! solved with Clarabel (this crate's feature `sdp`; BLAS and LAPACK from the system OpenBLAS,
+//! linked by build.rs).
 //!
 //! Formulation: the diagonal blocks are eliminated, so the variables are the entries Z_rc (r < c) of
 //! the off-diagonal blocks, and the one conic constraint is svec(Z) = svec(I) + sum_k x_k svec(E_rc)
