@@ -46,7 +46,8 @@ pub fn test_shift(
     eta: f64,
     floor: Option<(f64, f64)>,
 ) -> Result<ShiftTest, SparseError> {
-    fill_certificate(&factor.pattern, d, n, edges, lambda, eta, factor.values);
+    let (sym, values) = factor.fill_target();
+    fill_certificate(&sym, d, n, edges, lambda, eta, values);
     match factor.factor() {
         Ok(()) => {
             let (floor, floor_schur) = match floor {

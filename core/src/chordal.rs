@@ -26,7 +26,8 @@ pub fn chordal_initialization(
     factor: &mut Factor<'_>,
     rot: &mut [f64],
 ) -> Result<(), ChordalError> {
-    fill_rotational_pinned(&factor.pattern, d, n, edges, factor.values);
+    let (sym, values) = factor.fill_target();
+    fill_rotational_pinned(&sym, d, n, edges, values);
     factor.factor().map_err(ChordalError::Sparse)?;
     // Right-hand side B (dn x d row-major) = -L_{k,PIN} for k != PIN, identity for PIN. Row-major
     // X = R^T has exactly the memory layout of R column-major, so the solution lands in place.

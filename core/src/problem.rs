@@ -139,7 +139,8 @@ pub fn prepare_preconditioner(
     } else {
         connection_laplacian_norm_bound(d, n, edges, jacobi)
     };
-    fill_rotational(&rotf.pattern, d, n, edges, lam_max / 1e6, rotf.values);
+    let (sym, values) = rotf.fill_target();
+    fill_rotational(&sym, d, n, edges, lam_max / 1e6, values);
     rotf.factor()?;
     jacobi.fill(0.0);
     for e in edges {

@@ -2,15 +2,15 @@
 //! eta on the rotation diagonal; and the sums of absolute terms that bound its assembly error.
 
 use super::laplacian::{add_connection_laplacian, add_translation_block};
-use super::pattern::{add, Out, Pattern};
+use super::pattern::{add, Out, Positions};
 use super::PIN;
 use crate::graph::Edge;
 
 /// Values of the explicit certificate matrix: M (17b) with the translation of PIN pinned, minus
 /// Lambda on the rotation block, plus `eta` on the rotation diagonal only (notes-certificate.md).
 #[allow(clippy::too_many_arguments)]
-pub fn fill_certificate(
-    p: &Pattern<'_>,
+pub fn fill_certificate<P: Positions>(
+    p: &P,
     d: usize,
     n: usize,
     edges: &[Edge],
@@ -25,8 +25,8 @@ pub fn fill_certificate(
 /// the floating-point assembly of [`fill_certificate`] errs by at most gamma_t times this, with t
 /// the number of terms of the entry.
 #[allow(clippy::too_many_arguments)]
-pub fn fill_certificate_abs_terms(
-    p: &Pattern<'_>,
+pub fn fill_certificate_abs_terms<P: Positions>(
+    p: &P,
     d: usize,
     n: usize,
     edges: &[Edge],
@@ -38,8 +38,8 @@ pub fn fill_certificate_abs_terms(
 }
 
 #[allow(clippy::too_many_arguments)]
-fn assemble_certificate(
-    p: &Pattern<'_>,
+fn assemble_certificate<P: Positions>(
+    p: &P,
     d: usize,
     n: usize,
     edges: &[Edge],

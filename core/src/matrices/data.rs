@@ -36,7 +36,8 @@ impl<'a, 'g> DataMatrices<'a, 'g> {
         let (d, n, edges) = (graph.d(), graph.n(), graph.edges());
         let rhs_w = r_max.max(d);
         let mut translational = Factor::new(Kind::Translational, d, n, edges, rhs_w, arena)?;
-        fill_translational(&translational.pattern, n, edges, translational.values);
+        let (sym, values) = translational.fill_target();
+        fill_translational(&sym, n, edges, values);
         // A connected graph's reduced Laplacian is positive definite: failure means disconnected.
         translational.factor()?;
         let rhs = arena.f64s(n * rhs_w)?;

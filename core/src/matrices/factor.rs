@@ -2,19 +2,103 @@
 //! scratch and the backward-error bounds the certificate's rounding floor is built from.
 
 use super::certificate_matrix::fill_certificate_abs_terms;
-use super::pattern::{build_pattern, Kind, Pattern};
+use super::pattern::{build_pattern, kind_dim, Kind};
 use super::MatrixError;
 use crate::graph::Edge;
-use crate::sparse::{NumericCholesky, SparseError, SymbolicCholesky};
-use crate::workspace::Arena;
+use crate::sparse::{NumericCholesky, Ordering, SparseError, SymbolicCholesky, SymbolicSlots};
+use crate::workspace::{Arena, Req};
 
-/// A symbolic analysis with its numeric factor: one sparse LDL^T of a fixed pattern.
+/// The symbolic analysis of one of the three matrices, kept for the whole solve: indices only
+/// (ordering, the permuted pattern C, elimination tree, L's column pointers). A's own pattern is
+/// built twice in a scope and released: once to count its entries, once for the analysis. The
+/// numeric factor is carved per phase from the analysis ([`Analysis::factor`]) and filled in place.
+#[derive(Clone, Copy, Debug)]
+pub struct Analysis<'a> {
+    /// Which matrix.
+    pub kind: Kind,
+    /// The analysis.
+    pub symbolic: SymbolicCholesky<'a>,
+}
+
+impl<'a> Analysis<'a> {
+    /// Analyse the pattern of `kind` (AMD ordering); only the analysis stays in `arena`.
+    pub fn new(
+        kind: Kind,
+        d: usize,
+        n: usize,
+        edges: &[Edge],
+        arena: &mut Arena<'a>,
+    ) -> Result<Self, MatrixError> {
+        let nnz = {
+            let mut s = arena.scope();
+            let nnz = build_pattern(kind, d, n, edges, &mut s)?.nnz();
+            let peak = s.high_water();
+            arena.absorb(peak);
+            nnz
+        };
+        let dim = kind_dim(kind, d, n);
+        let slots = SymbolicSlots::carve(dim, nnz, false, arena)?;
+        let symbolic = {
+            let mut s = arena.scope();
+            let pattern = build_pattern(kind, d, n, edges, &mut s)?;
+            let sym = slots.analyze(pattern.with_values(&[]), Ordering::Amd, &mut s);
+            let peak = s.high_water();
+            arena.absorb(peak);
+            sym?
+        };
+        Ok(Analysis { kind, symbolic })
+    }
+
+    /// What [`Analysis::new`] keeps, for an analysis of order `dim` with `nnz_a` entries.
+    pub fn kept_req(dim: usize, nnz_a: usize) -> Req {
+        SymbolicCholesky::persistent_req_of(dim, nnz_a, false)
+    }
+
+    /// Memory of [`Analysis::factor`] with `max_rhs` right-hand sides (`n` poses).
+    pub fn factor_req(&self, max_rhs: usize, n: usize) -> Req {
+        Factor::req(&self.symbolic, max_rhs, n)
+    }
+
+    /// A numeric factor of this analysis with solve scratch for `max_rhs` right-hand sides.
+    pub fn factor<'b>(
+        &self,
+        max_rhs: usize,
+        n: usize,
+        arena: &mut Arena<'b>,
+    ) -> Result<Factor<'b>, SparseError>
+    where
+        'a: 'b,
+    {
+        let symbolic: SymbolicCholesky<'b> = self.symbolic;
+        let dim = symbolic.n();
+        arena.check(Factor::req(&symbolic, max_rhs, n))?;
+        let numeric = NumericCholesky::new(&symbolic, arena)?;
+        // At least two vectors (and two index vectors): the rounding bound needs them.
+        let work = arena.f64s(Factor::work_len(dim, max_rhs, n))?;
+        let iwork = arena.idx(2 * dim)?;
+        Ok(Factor {
+            symbolic,
+            numeric,
+            work,
+            iwork,
+            max_rhs,
+        })
+    }
+
+    /// Sizes for reports.
+    pub fn sizes(&self) -> FactorSizes {
+        FactorSizes {
+            dim: self.symbolic.n(),
+            nnz_a: self.symbolic.nnz_a(),
+            nnz_l: self.symbolic.nnz_l(),
+        }
+    }
+}
+
+/// A numeric LDL^T of an [`Analysis`], with solve scratch: values are filled in place into the
+/// factor's permuted copy of A ([`Factor::fill_target`]), then factored.
 pub struct Factor<'a> {
-    /// The pattern (upper triangle) this factor was analysed for.
-    pub pattern: Pattern<'a>,
-    /// Values in pattern order (refilled before each numeric factorization).
-    pub values: &'a mut [f64],
-    /// Symbolic analysis (ordering, elimination tree, column counts).
+    /// Symbolic analysis (ordering, elimination tree, column counts); also where entries go.
     pub symbolic: SymbolicCholesky<'a>,
     /// Numeric factor, refactored in place.
     pub numeric: NumericCholesky<'a>,
@@ -38,8 +122,8 @@ pub struct FactorSizes {
 }
 
 impl<'a> Factor<'a> {
-    /// Build the pattern of `kind`, analyse it once, and allocate the numeric factor and solve
-    /// scratch for `max_rhs` right-hand sides. Analysis scratch is returned to the arena.
+    /// Build the pattern of `kind`, analyse it, and allocate the numeric factor and solve scratch
+    /// for `max_rhs` right-hand sides, all in `arena` (analysis and factor live together).
     pub fn new(
         kind: Kind,
         d: usize,
@@ -48,22 +132,16 @@ impl<'a> Factor<'a> {
         max_rhs: usize,
         arena: &mut Arena<'a>,
     ) -> Result<Self, MatrixError> {
-        let pattern = build_pattern(kind, d, n, edges, arena)?;
-        let values = arena.f64s(pattern.nnz())?;
-        let symbolic = SymbolicCholesky::analyze(pattern.with_values(&*values), arena)?;
-        let numeric = NumericCholesky::new(&symbolic, arena)?;
-        // At least two vectors (and two index vectors): the rounding bound needs them.
-        let work = arena.f64s(Self::work_len(pattern.dim, max_rhs, n))?;
-        let iwork = arena.idx(2 * pattern.dim)?;
-        Ok(Factor {
-            pattern,
-            values,
-            symbolic,
-            numeric,
-            work,
-            iwork,
-            max_rhs,
-        })
+        let analysis = Analysis::new(kind, d, n, edges, arena)?;
+        Ok(analysis.factor(max_rhs, n, arena)?)
+    }
+
+    /// Memory of a factor of `sym` with `max_rhs` right-hand sides: numeric factor and scratch.
+    pub fn req(sym: &SymbolicCholesky<'_>, max_rhs: usize, n: usize) -> Req {
+        let dim = sym.n();
+        NumericCholesky::req(sym)
+            .and(Req::f64s(Self::work_len(dim, max_rhs, n)))
+            .and(Req::idx(2 * dim))
     }
 
     /// f64 solve scratch of a factor of order `dim` for `max_rhs` right-hand sides.
@@ -74,11 +152,16 @@ impl<'a> Factor<'a> {
             .max(dim + n)
     }
 
+    /// Where to fill the matrix: its positions and the values they index (zeroed by the fills).
+    pub fn fill_target(&mut self) -> (SymbolicCholesky<'a>, &mut [f64]) {
+        (self.symbolic, self.numeric.c_values_mut())
+    }
+
     /// Sizes for reports.
     pub fn sizes(&self) -> FactorSizes {
         FactorSizes {
-            dim: self.pattern.dim,
-            nnz_a: self.pattern.nnz(),
+            dim: self.symbolic.n(),
+            nnz_a: self.symbolic.nnz_a(),
             nnz_l: self.symbolic.nnz_l(),
         }
     }
@@ -164,8 +247,8 @@ impl<'a> Factor<'a> {
 
     /// Bound on ||A_fp - A||_2 for the certificate matrix A assembled in floating point (A_fp):
     /// entry-wise |error| <= gamma_t sum |terms| (t terms, t <= 2 max degree + 4), and the 2-norm of
-    /// the symmetric error is at most its largest absolute row sum. Overwrites `values` (they are
-    /// refilled before every factorization). Per block of rows: `[translation rows, rotation rows]`.
+    /// the symmetric error is at most its largest absolute row sum. Overwrites the factor's copy of A
+    /// (refilled before every factorization; L and D stay as they are). Per block of rows: `[translation rows, rotation rows]`.
     #[allow(clippy::too_many_arguments)]
     pub fn assembly_error_bound(
         &mut self,
@@ -175,22 +258,26 @@ impl<'a> Factor<'a> {
         lambda: &[f64],
         eta: f64,
     ) -> [f64; 2] {
-        let dim = self.pattern.dim;
+        let dim = self.symbolic.n();
         let (deg, rs) = self.work.split_at_mut(n);
         deg.fill(0.0);
         for e in edges {
             deg[e.i as usize] += 1.0;
             deg[e.j as usize] += 1.0;
         }
-        fill_certificate_abs_terms(&self.pattern, d, n, edges, lambda, eta, self.values);
+        let sym = self.symbolic;
+        let values = self.numeric.c_values_mut();
+        fill_certificate_abs_terms(&sym, d, n, edges, lambda, eta, values);
+        // Absolute row sums of the symmetric matrix, from C = P A P^T (original row = perm[row]).
         let rs = &mut rs[..dim];
         rs.fill(0.0);
-        for c in 0..dim {
-            for k in self.pattern.col_ptr[c] as usize..self.pattern.col_ptr[c + 1] as usize {
-                let r = self.pattern.row_idx[k] as usize;
-                rs[r] += self.values[k];
-                if r != c {
-                    rs[c] += self.values[k];
+        let (c, perm) = (sym.permuted_pattern(), sym.perm());
+        for col in 0..dim {
+            for k in c.col_range(col) {
+                let row = c.row_idx[k] as usize;
+                rs[perm[row] as usize] += values[k];
+                if row != col {
+                    rs[perm[col] as usize] += values[k];
                 }
             }
         }
@@ -207,9 +294,9 @@ impl<'a> Factor<'a> {
         worst
     }
 
-    /// Numeric factorization of the current `values`.
+    /// Numeric factorization of the values filled through [`Factor::fill_target`].
     pub fn factor(&mut self) -> Result<(), SparseError> {
-        self.numeric.factor(&self.symbolic, self.values)
+        self.numeric.factor_filled(&self.symbolic)
     }
 
     /// Solve A X = B in place; `x` is dim x nrhs row-major.

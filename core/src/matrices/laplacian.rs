@@ -1,19 +1,19 @@
 //! The connection Laplacian L(G~rho) (13) and the translational Laplacian L(W^tau) (12a): their
 //! values in the patterns, the product with L(G~rho) edge by edge, and bounds on its spectrum.
 
-use super::pattern::{add, Out, Pattern};
+use super::pattern::{add, Out, Positions};
 use super::PIN;
 use crate::graph::Edge;
 
 /// Values of L(W^tau) (12a) with vertex PIN pinned to the identity.
-pub fn fill_translational(p: &Pattern<'_>, n: usize, edges: &[Edge], values: &mut [f64]) {
+pub fn fill_translational<P: Positions>(p: &P, n: usize, edges: &[Edge], values: &mut [f64]) {
     values.fill(0.0);
     let values = &mut Out { values, abs: false };
     add_translation_block(p, n, edges, values);
 }
 
-pub(super) fn add_translation_block(
-    p: &Pattern<'_>,
+pub(super) fn add_translation_block<P: Positions>(
+    p: &P,
     n: usize,
     edges: &[Edge],
     values: &mut Out<'_>,
@@ -35,8 +35,8 @@ pub(super) fn add_translation_block(
 }
 
 /// Add L(G~rho) (13) into the rotation block starting at `off`, plus `shift` on the diagonal.
-pub(super) fn add_connection_laplacian(
-    p: &Pattern<'_>,
+pub(super) fn add_connection_laplacian<P: Positions>(
+    p: &P,
     d: usize,
     off: usize,
     edges: &[Edge],
@@ -69,8 +69,8 @@ pub(super) fn add_connection_laplacian(
 }
 
 /// Values of L(G~rho) + shift I (13): the preconditioner matrix when shift = lambda_max / 1e6.
-pub fn fill_rotational(
-    p: &Pattern<'_>,
+pub fn fill_rotational<P: Positions>(
+    p: &P,
     d: usize,
     n: usize,
     edges: &[Edge],
@@ -83,8 +83,8 @@ pub fn fill_rotational(
 }
 
 /// Values of L(G~rho) with the rotation of PIN pinned to the identity (chordal initialization).
-pub fn fill_rotational_pinned(
-    p: &Pattern<'_>,
+pub fn fill_rotational_pinned<P: Positions>(
+    p: &P,
     d: usize,
     n: usize,
     edges: &[Edge],

@@ -18,7 +18,7 @@ mod pattern;
 
 pub use certificate_matrix::{fill_certificate, fill_certificate_abs_terms};
 pub use data::{objective, DataMatrices};
-pub use factor::{Factor, FactorSizes};
+pub use factor::{Analysis, Factor, FactorSizes};
 pub use incidence::{
     omega_diagonal, reduced_incidence, reduced_incidence_req, t_tilde, t_tilde_req,
 };
@@ -26,7 +26,7 @@ pub use laplacian::{
     connection_laplacian_lambda_max, connection_laplacian_norm_bound, connection_laplacian_product,
     fill_rotational, fill_rotational_pinned, fill_translational,
 };
-pub use pattern::{build_pattern, kind_dim, pattern_bound, pattern_req, Kind, Pattern};
+pub use pattern::{build_pattern, kind_dim, pattern_bound, pattern_req, Kind, Pattern, Positions};
 
 use crate::error::GraphError;
 use crate::sparse::SparseError;

@@ -17,8 +17,9 @@ pub enum Ordering<'p> {
     Given(&'p [u32]),
 }
 
-/// The result of symbolic analysis, borrowed from the arena it was built in.
-#[derive(Debug)]
+/// The result of symbolic analysis, borrowed from the arena it was built in (shared slices: a copy
+/// is another view of the same analysis).
+#[derive(Clone, Copy, Debug)]
 pub struct SymbolicCholesky<'a> {
     /// Matrix order.
     n: usize,
