@@ -1,49 +1,28 @@
 //! The plan: exactly how much workspace a solve of this graph with these options needs, computed
 //! from the graph alone (patterns and symbolic analyses, no numeric work) in bounded scratch.
 //!
-//! The plan replays the allocation sequence of [`crate::solver::solve`] arithmetically, using the
-//! same `*_req` functions the allocating code uses, so plan and high-water mark agree; a test
-//! checks that they do.
+//! The plan runs the solve's own symbolic analyses and then the phase arithmetic of
+//! [`crate::solver::memory`], which the solve itself uses to carve its scopes: the plan is the
+//! maximum over the phases, not their sum, and a solve's high-water mark is the plan's peak for
+//! the rank it reached ([`Footprint::peak`]).
 
 use crate::error::{Buffer, GraphError};
 use crate::graph::{connected_components, extract_component, Edge, Graph};
-use crate::matrices::{
-    build_pattern, kind_dim, pattern_bound, pattern_req, FactorSizes, Kind, MatrixError,
-};
-use crate::solver::{Options, SolveError};
-use crate::sparse::{NumericCholesky, SymbolicCholesky};
-use crate::trust_region::RtrScratch;
+use crate::matrices::{kind_dim, pattern_bound, pattern_req, Analysis, FactorSizes, Kind};
+use crate::solver::{Footprint, Options, Phase, SolveError};
+use crate::sparse::SymbolicCholesky;
 use crate::workspace::{Arena, OutOfMemory, Req};
 
-/// What one symbolic factorization costs, measured in scratch.
+/// What one factor costs.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct FactorPlan {
     /// Sizes (order, nnz of A, nnz of L).
     pub sizes: FactorSizes,
-    /// Pattern storage (column pointers and the row buffer, duplicates included).
-    pub pattern: Req,
-    /// Values of A.
-    pub values: Req,
-    /// What the symbolic analysis keeps.
-    pub symbolic: Req,
-    /// What the symbolic analysis needs free while it runs (kept and scratch together).
+    /// What its symbolic analysis keeps for the whole solve.
     pub analysis: Req,
-    /// The numeric factor.
+    /// A numeric factor with one right-hand side of solve scratch (held by a phase).
     pub numeric: Req,
-    /// Solve scratch.
-    pub work: Req,
-}
-
-impl FactorPlan {
-    /// Everything this factor keeps.
-    pub fn kept(&self) -> Req {
-        self.pattern
-            .and(self.values)
-            .and(self.symbolic)
-            .and(self.numeric)
-            .and(self.work)
-    }
 }
 
 /// Memory plan of a solve, with its breakdown.
@@ -58,16 +37,21 @@ pub struct Plan {
     pub m: usize,
     /// Connected components.
     pub components: usize,
-    /// Largest staircase rank planned for.
+    /// Largest staircase rank planned for (the options' r_max).
     pub r_max: usize,
     /// Factors of the largest component: translational, rotational, certificate.
     pub factors: [FactorPlan; 3],
+    /// The memory arithmetic of the largest component (phase by phase).
+    pub footprint: Footprint,
     /// Connectivity and component bookkeeping.
     pub bookkeeping: Req,
-    /// Optimizer vectors (points, trust-region and eigen-solver scratch, results).
-    pub vectors: Req,
-    /// Peak requirement: what the arena must hold.
+    /// Peak requirement: what the arena must hold (staircase up to r_max).
     pub total: Req,
+    /// The phase at the peak (of the largest component).
+    pub peak_phase: Phase,
+    /// `by_rank[r]`: the arena needed when the staircase may climb to rank r (r0 ..= r_max; the
+    /// other entries are empty).
+    pub by_rank: [Req; crate::dense::MAX_SMALL + 1],
     /// Edge scratch the caller must pass (0 for a connected graph).
     pub edge_scratch: usize,
 }
@@ -78,19 +62,30 @@ impl Plan {
         self.total.bytes()
     }
 
-    /// Scratch that [`Plan::compute`] needs, from the sizes alone.
+    /// The largest rank whose plan fits `avail` (both buffers) and `limit_bytes`, if r0's does.
+    pub fn fit(&self, avail: Req, limit_bytes: usize) -> Option<usize> {
+        (0..=self.r_max.min(crate::dense::MAX_SMALL))
+            .rev()
+            .find(|&r| {
+                let t = self.by_rank[r];
+                t != Req::EMPTY
+                    && t.f64s <= avail.f64s
+                    && t.idx <= avail.idx
+                    && t.bytes() <= limit_bytes
+            })
+    }
+
+    /// Scratch that [`Plan::compute`] needs, from the sizes alone: the three analyses at once
+    /// (as the solve holds them), each with its pattern and ordering scratch, and the components.
     pub fn scratch_req(d: usize, n: usize, m: usize) -> Req {
-        let mut worst = Req::EMPTY;
+        let mut all = Req::EMPTY;
         for kind in [Kind::Translational, Kind::Rotational, Kind::Certificate] {
             let dim = kind_dim(kind, d, n);
             let bound = pattern_bound(kind, d, n, m);
-            let r = pattern_req(kind, d, n, m)
-                .and(Req::f64s(bound))
-                .and(SymbolicCholesky::total_req(dim, bound));
-            worst = worst.or(r);
+            all = all.and(pattern_req(kind, d, n, m).and(SymbolicCholesky::total_req(dim, bound)));
         }
         // Components: parent, label, local numbering, members.
-        Req::idx(4 * n).and(worst)
+        Req::idx(4 * n).and(all)
     }
 
     /// Plan a solve of `graph` with `opts`. `edge_scratch` needs `graph.m()` entries when the
@@ -115,126 +110,90 @@ impl Plan {
             r_max: opts.r_max,
             ..Plan::default()
         };
-        let bookkeeping = Req::idx(2 * n);
+        let mut worst: Option<Footprint> = None;
+        let mut by_rank = [Req::EMPTY; crate::dense::MAX_SMALL + 1];
+        let mut add = |fp: Footprint| {
+            for (r, slot) in by_rank.iter_mut().enumerate() {
+                if (opts.r0..=opts.r_max).contains(&r) {
+                    *slot = slot.or(fp.total(r));
+                }
+            }
+            let bigger = worst.is_none_or(|w| {
+                fp.total(opts.r_max).bytes() > w.total(opts.r_max).bytes() || fp.n > w.n
+            });
+            if bigger {
+                worst = Some(fp);
+            }
+        };
         if count == 1 {
-            let (factors, vectors, peak) = plan_connected(d, n, graph.edges(), opts, &mut s)?;
-            plan.factors = factors;
-            plan.vectors = vectors;
-            plan.bookkeeping = bookkeeping;
-            plan.total = bookkeeping.and(peak);
-            let used = s.high_water();
-            scratch.absorb(used);
-            return Ok(plan);
-        }
-        if edge_scratch.len() < m {
-            return Err(SolveError::OutOfMemory(OutOfMemory {
-                buffer: Buffer::Edges,
-                requested: m,
-                available: edge_scratch.len(),
-            }));
-        }
-        let local = s.idx(n)?;
-        let members = s.idx(n)?;
-        let mut worst = Req::EMPTY;
-        let mut worst_n = 0usize;
-        for c in 0..count as u32 {
-            let (nc, mc) = extract_component(graph, label, c, local, members, edge_scratch)
-                .map_err(SolveError::Graph)?;
-            if mc == 0 {
-                continue;
+            plan.bookkeeping = Req::idx(2 * n);
+            add(plan_connected(d, n, graph.edges(), opts, &mut s)?);
+        } else {
+            if edge_scratch.len() < m {
+                return Err(SolveError::OutOfMemory(OutOfMemory {
+                    buffer: Buffer::Edges,
+                    requested: m,
+                    available: edge_scratch.len(),
+                }));
             }
-            let (factors, vectors, peak) =
-                plan_connected(d, nc, &edge_scratch[..mc], opts, &mut s)?;
-            if peak.bytes() > worst.bytes() || nc > worst_n {
-                plan.factors = factors;
-                plan.vectors = vectors;
-                worst_n = nc;
+            plan.bookkeeping = Req::idx(4 * n);
+            plan.edge_scratch = m;
+            let local = s.idx(n)?;
+            let members = s.idx(n)?;
+            for c in 0..count as u32 {
+                let (nc, mc) = extract_component(graph, label, c, local, members, edge_scratch)
+                    .map_err(SolveError::Graph)?;
+                if mc > 0 {
+                    add(plan_connected(d, nc, &edge_scratch[..mc], opts, &mut s)?);
+                }
             }
-            worst = worst.or(peak);
         }
-        plan.bookkeeping = Req::idx(4 * n);
-        plan.total = plan.bookkeeping.and(worst);
-        plan.edge_scratch = m;
+        let fp = worst.ok_or(SolveError::Graph(GraphError::Empty))?;
+        for slot in by_rank.iter_mut().filter(|r| **r != Req::EMPTY) {
+            *slot = plan.bookkeeping.and(*slot);
+        }
+        plan.by_rank = by_rank;
+        plan.total = by_rank[opts.r_max];
+        plan.footprint = fp;
+        plan.peak_phase = fp.peak_phase(opts.r_max);
+        plan.factors = core::array::from_fn(|k| FactorPlan {
+            sizes: fp.factors[k],
+            analysis: Analysis::kept_req(fp.factors[k].dim, fp.factors[k].nnz_a),
+            numeric: fp.factor_req(k, 1),
+        });
         let used = s.high_water();
         scratch.absorb(used);
         Ok(plan)
     }
 }
 
-/// Measure one factor's symbolic analysis in scratch.
-fn plan_factor(
-    kind: Kind,
-    d: usize,
-    n: usize,
-    edges: &[Edge],
-    max_rhs: usize,
-    scratch: &mut Arena<'_>,
-) -> Result<FactorPlan, SolveError> {
-    let mut s = scratch.scope();
-    let before = s.in_use();
-    let pattern = build_pattern(kind, d, n, edges, &mut s)?;
-    let pattern_req = Req {
-        f64s: 0,
-        idx: s.in_use().idx - before.idx,
-    };
-    let values = s.f64s(pattern.nnz())?;
-    let sym = SymbolicCholesky::analyze(pattern.with_values(&*values), &mut s)
-        .map_err(|e| SolveError::from(MatrixError::Sparse(e)))?;
-    let dim = pattern.dim;
-    let numeric = NumericCholesky::req(&sym);
-    let symbolic = SymbolicCholesky::persistent_req(dim, pattern.nnz());
-    let nnz_l = sym.nnz_l();
-    let nnz_a = pattern.nnz();
-    let used = s.high_water();
-    scratch.absorb(used);
-    Ok(FactorPlan {
-        sizes: FactorSizes { dim, nnz_a, nnz_l },
-        pattern: pattern_req,
-        values: Req::f64s(nnz_a),
-        symbolic,
-        analysis: SymbolicCholesky::total_req(dim, nnz_a),
-        numeric,
-        work: Req::f64s(crate::matrices::Factor::work_len(dim, max_rhs, n)).and(Req::idx(2 * dim)),
-    })
-}
-
-/// Replay of `solve_connected`'s allocations: (factors, vectors, peak).
+/// Run the three analyses of one connected graph in scratch, as the solve does, and measure them.
 fn plan_connected(
     d: usize,
     n: usize,
     edges: &[Edge],
     opts: &Options,
     scratch: &mut Arena<'_>,
-) -> Result<([FactorPlan; 3], Req, Req), SolveError> {
+) -> Result<Footprint, SolveError> {
     if n == 0 {
         return Err(SolveError::Graph(GraphError::Empty));
     }
-    let r_max = opts.r_max;
-    let rhs_w = r_max.max(d);
-    let kinds = [
-        (Kind::Translational, rhs_w),
-        (Kind::Rotational, r_max),
-        (Kind::Certificate, 1),
-    ];
-    let mut factors = [FactorPlan::default(); 3];
-    let mut cur = Req::EMPTY;
-    let mut peak = Req::EMPTY;
-    for (slot, (kind, rhs)) in factors.iter_mut().zip(kinds) {
-        let f = plan_factor(kind, d, n, edges, rhs, scratch)?;
-        // During analysis: pattern and values are held, and the analysis checks for `analysis` free.
-        peak = peak.or(cur.and(f.pattern).and(f.values).and(f.analysis));
-        cur = cur.and(f.kept());
-        peak = peak.or(cur);
-        if kind == Kind::Translational {
-            cur = cur.and(Req::f64s(n * rhs_w));
-        }
-        *slot = f;
+    let mut s = scratch.scope();
+    let start = s.in_use();
+    let t = Analysis::new(Kind::Translational, d, n, edges, &mut s)?;
+    let r = Analysis::new(Kind::Rotational, d, n, edges, &mut s)?;
+    let c = Analysis::new(Kind::Certificate, d, n, edges, &mut s)?;
+    let kept = minus(s.in_use(), start);
+    let peak = minus(s.high_water(), start);
+    let sizes = [t.sizes(), r.sizes(), c.sizes()];
+    let used = s.high_water();
+    scratch.absorb(used);
+    Ok(Footprint::new(d, n, opts, sizes, kept, peak))
+}
+
+fn minus(a: Req, b: Req) -> Req {
+    Req {
+        f64s: a.f64s.saturating_sub(b.f64s),
+        idx: a.idx.saturating_sub(b.idx),
     }
-    let len = r_max * d * n;
-    let vectors = Req::f64s(3 * len + 2 * n * d * d + n * d + n)
-        .and(RtrScratch::req(r_max, d, n))
-        .and(crate::certificate::eig_req(d, n, opts.eig_block_size));
-    cur = cur.and(vectors);
-    peak = peak.or(cur);
-    Ok((factors, vectors, peak))
 }

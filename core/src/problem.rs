@@ -7,7 +7,7 @@
 //! ([`Problem::precondition`]). The Riemannian side (projections, retraction) is [`crate::stiefel`].
 //!
 //! [`SeSync`] is the instance the solver runs: Q~ products through [`DataMatrices`] (23), and the
-//! preconditioner of [`Preconditioner`], prepared by [`prepare_preconditioner`].
+//! preconditioner of [`Preconditioner`] (factored by [`factor_preconditioner`]).
 
 use crate::dense::DenseError;
 use crate::graph::Edge;
@@ -117,19 +117,10 @@ pub enum Preconditioner {
     RegularizedCholesky,
 }
 
-/// Factor the regularized preconditioner L(G~rho) + (lambda_max / 1e6) I into `rotf` and fill the
-/// Jacobi diagonal. `scratch` (>= 2 d n entries) holds the power iteration's vectors.
-///
-/// The reference's regularization: lambda_max(L(G~rho)) / 1e6, lambda_max by power iteration
-/// (falling back to the Gershgorin bound if the estimate is not positive).
-pub fn prepare_preconditioner(
-    d: usize,
-    n: usize,
-    edges: &[Edge],
-    rotf: &mut Factor<'_>,
-    jacobi: &mut [f64],
-    scratch: &mut [f64],
-) -> Result<(), SparseError> {
+/// The regularization of the Cholesky preconditioner: lambda_max(L(G~rho)) / 1e6 (the reference's),
+/// lambda_max by power iteration, falling back to the Gershgorin bound if the estimate is not
+/// positive. `scratch` needs 2 d n entries.
+pub fn regularization_shift(d: usize, n: usize, edges: &[Edge], scratch: &mut [f64]) -> f64 {
     let estimate = {
         let (v, w) = scratch.split_at_mut(d * n);
         connection_laplacian_lambda_max(d, n, edges, 30, v, w)
@@ -137,25 +128,40 @@ pub fn prepare_preconditioner(
     let lam_max = if estimate > 0.0 && estimate.is_finite() {
         estimate
     } else {
-        connection_laplacian_norm_bound(d, n, edges, jacobi)
+        connection_laplacian_norm_bound(d, n, edges, &mut scratch[..n])
     };
-    let (sym, values) = rotf.fill_target();
-    fill_rotational(&sym, d, n, edges, lam_max / 1e6, values);
-    rotf.factor()?;
+    lam_max / 1e6
+}
+
+/// The Jacobi preconditioner's diagonal: per pose, the sum of kappa over its edges.
+pub fn jacobi_diagonal(edges: &[Edge], jacobi: &mut [f64]) {
     jacobi.fill(0.0);
     for e in edges {
         jacobi[e.i as usize] += e.kappa;
         jacobi[e.j as usize] += e.kappa;
     }
-    Ok(())
+}
+
+/// Fill and factor the preconditioner L(G~rho) + shift I into `rotf` (a rotational factor).
+pub fn factor_preconditioner(
+    d: usize,
+    n: usize,
+    edges: &[Edge],
+    shift: f64,
+    rotf: &mut Factor<'_>,
+) -> Result<(), SparseError> {
+    let (sym, values) = rotf.fill_target();
+    fill_rotational(&sym, d, n, edges, shift, values);
+    rotf.factor()
 }
 
 /// The SE-Sync instance of the optimizer's problem: products with Q~ and the preconditioner.
-pub struct SeSync<'s, 'a, 'g> {
+pub struct SeSync<'s, 'a, 'g, 'f> {
     /// The data matrices (Q~ products, translation recovery).
     pub dm: &'s mut DataMatrices<'a, 'g>,
-    /// The factored preconditioner (see [`prepare_preconditioner`]).
-    pub precond: &'s mut Factor<'a>,
+    /// The factored preconditioner (see [`factor_preconditioner`]) while a phase holds one; without
+    /// it the Cholesky preconditioner is an error.
+    pub precond: Option<&'s mut Factor<'f>>,
     /// Which preconditioner to apply.
     pub kind: Preconditioner,
     /// Diagonal of L(G~rho) (per pose; the Jacobi preconditioner).
@@ -166,7 +172,7 @@ pub struct SeSync<'s, 'a, 'g> {
     pub deadline_us: u64,
 }
 
-impl Problem for SeSync<'_, '_, '_> {
+impl Problem for SeSync<'_, '_, '_, '_> {
     fn now_us(&mut self) -> u64 {
         self.clock.micros()
     }
@@ -198,6 +204,8 @@ impl Problem for SeSync<'_, '_, '_> {
                 // X P^{-1}: solve P Z^T = X^T; Y^T row-major (dn x r) is Y column-major in memory.
                 out[..len].copy_from_slice(&x[..len]);
                 self.precond
+                    .as_mut()
+                    .ok_or(OptError::Solve)?
                     .solve(&mut out[..len], shape.r)
                     .map_err(|_| OptError::Solve)?;
             }

@@ -1,12 +1,13 @@
 //! The Riemannian Staircase (Algorithm 1) with saddle escape: optimize at rank r, verify, and if the
 //! certificate fails lift to r + 1 along the eigenvector of negative curvature.
+//!
+//! The algorithm sees the problem through [`Levels`]: optimize at a rank, verify there, escape to
+//! the next rank. Each step brings and returns its own memory (the SE-Sync implementation,
+//! `solver::phases`, carves it per phase), so the staircase holds only the point Y.
 
-use crate::certificate::{min_eigenpair, test_shift, EigScratch, ShiftTest};
-use crate::matrices::Factor;
+use crate::problem::Problem;
 use crate::stiefel::{inner, lift, project_tangent, retract, Shape};
-use crate::trust_region::{
-    lambda_blocks, rtr, Counters, OptError, Problem, RtrOptions, RtrScratch, RtrStop, WorkLimits,
-};
+use crate::trust_region::{Counters, OptError, RtrOptions, RtrResult, RtrStop, WorkLimits};
 
 /// How the staircase ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -14,31 +15,13 @@ use crate::trust_region::{
 pub enum StairEnd {
     /// lambda_min(S) >= -eta was proven at the final point.
     Verified,
-    /// The certificate failed at r_max.
+    /// The certificate failed at the largest rank allowed (by r_max or by the memory).
     MaxRank,
     /// A work limit ran out before verification succeeded.
     Budget,
     /// The eigen-solver found no direction of sufficiently negative curvature although the
     /// factorization failed (or the escape step failed).
     EigenSolver,
-}
-
-/// Everything the staircase needs besides the problem.
-pub struct StairCtx<'s, 'a> {
-    /// Explicit certificate factor.
-    pub cert: &'s mut Factor<'a>,
-    /// Trust-region scratch (sized for r_max).
-    pub rtr: &'s mut RtrScratch<'a>,
-    /// Eigen-solver scratch.
-    pub eig: &'s mut EigScratch<'a>,
-    /// Y Q~ at the current point (r_max * dn).
-    pub yq: &'s mut [f64],
-    /// Lambda blocks (n d^2).
-    pub lambda: &'s mut [f64],
-    /// A second point buffer (r_max * dn) for lifting.
-    pub y2: &'s mut [f64],
-    /// Microseconds spent in verification (certificate factorizations and eigen-solves).
-    pub verify_us: u64,
 }
 
 /// Staircase settings.
@@ -73,81 +56,97 @@ pub struct StairResult {
     pub last_theta: Option<f64>,
 }
 
-/// F(Y) and Lambda at Y (fills ctx.yq and ctx.lambda).
-pub fn evaluate<P: Problem>(
-    problem: &mut P,
-    y: &[f64],
-    shape: Shape,
-    ctx: &mut StairCtx<'_, '_>,
-    counters: &mut Counters,
-) -> Result<f64, OptError> {
-    let len = shape.len();
-    let f = problem.cost(&y[..len], shape, &mut ctx.yq[..len])?;
-    counters.q_products += 1;
-    lambda_blocks(
-        &y[..len],
-        &ctx.yq[..len],
-        shape,
-        &mut ctx.lambda[..shape.n * shape.d * shape.d],
-    );
-    Ok(f)
+/// What an escape attempt found.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Escape {
+    /// Y now holds a point of rank r + 1 with lower cost (theta: the curvature used).
+    Lifted {
+        /// Rayleigh quotient of the direction.
+        theta: f64,
+    },
+    /// No usable direction (theta: the smallest Ritz value, if the eigen-solver ran).
+    Failed {
+        /// Rayleigh quotient of the best direction found.
+        theta: Option<f64>,
+    },
 }
 
-fn budget_left<P: Problem>(problem: &mut P, c: &Counters, l: &WorkLimits) -> bool {
+/// The three steps of a staircase level, each with its own working memory.
+pub trait Levels {
+    /// Error type of the steps (out of memory, numerical failures).
+    type Error: From<OptError>;
+    /// The trust region at rank `shape.r` from `y` (updated in place).
+    fn optimize(
+        &mut self,
+        y: &mut [f64],
+        shape: Shape,
+        opts: &RtrOptions,
+        counters: &mut Counters,
+    ) -> Result<RtrResult, Self::Error>;
+    /// F(Y), Lambda(Y), and whether lambda_min(S) >= -eta is proven at `y`: (F(Y), proven).
+    fn verify(
+        &mut self,
+        y: &[f64],
+        shape: Shape,
+        eta: f64,
+        counters: &mut Counters,
+    ) -> Result<(f64, bool), Self::Error>;
+    /// The direction of most negative curvature of S at the last verified point (at most
+    /// `eig_budget` eigen-solver iterations), and the lift of `y` (cost `f0`) along it to rank
+    /// `shape.r + 1` (`y` must hold (r + 1) d n entries).
+    #[allow(clippy::too_many_arguments)]
+    fn escape(
+        &mut self,
+        y: &mut [f64],
+        shape: Shape,
+        f0: f64,
+        opts: &StairOptions,
+        eig_budget: u64,
+        counters: &mut Counters,
+    ) -> Result<Escape, Self::Error>;
+    /// Whether the wall-time budget is spent.
+    fn out_of_time(&mut self) -> bool;
+}
+
+fn budget_left<L: Levels>(levels: &mut L, c: &Counters, l: &WorkLimits) -> bool {
     c.rtr_iterations < l.rtr_iterations
         && c.hvps < l.hvps
         && c.cg_iterations < l.cg_iterations
-        && !problem.out_of_time()
+        && !levels.out_of_time()
 }
 
-/// Run Algorithm 1 from `y` at rank `r0`; `y` holds the final point at the returned rank.
-#[allow(clippy::too_many_arguments)]
-pub fn riemannian_staircase<P: Problem>(
-    problem: &mut P,
-    edges: &[crate::graph::Edge],
-    d: usize,
+/// Run Algorithm 1 from `y` at rank `r0` up to rank `opts.r_max`; `y` (r_max d n entries) holds
+/// the final point at the returned rank.
+pub fn riemannian_staircase<L: Levels>(
+    levels: &mut L,
     n: usize,
+    d: usize,
     r0: usize,
     y: &mut [f64],
     opts: &StairOptions,
     counters: &mut Counters,
-    ctx: &mut StairCtx<'_, '_>,
-) -> Result<StairResult, OptError> {
+) -> Result<StairResult, L::Error> {
     let mut r = r0;
     let mut last_theta = None;
     loop {
         counters.staircase_levels += 1;
         let shape = Shape { r, d, n };
-        let res = rtr(problem, y, shape, &opts.rtr, opts.limits, counters, ctx.rtr)?;
-        evaluate(problem, y, shape, ctx, counters)?;
-        match test_shift(ctx.cert, d, n, edges, ctx.lambda, opts.eta, None)
-            .map_err(|_| OptError::Solve)?
-        {
-            ShiftTest::Proven { .. } => {
-                return Ok(StairResult {
-                    r,
-                    end: StairEnd::Verified,
-                    last_stop: res.stop,
-                    last_theta,
-                });
-            }
-            ShiftTest::Failed { .. } => {}
+        let res = levels.optimize(y, shape, &opts.rtr, counters)?;
+        let (f, proven) = levels.verify(y, shape, opts.eta, counters)?;
+        let end = |end| StairResult {
+            r,
+            end,
+            last_stop: res.stop,
+            last_theta,
+        };
+        if proven {
+            return Ok(end(StairEnd::Verified));
         }
-        if res.stop == RtrStop::Budget || !budget_left(problem, counters, &opts.limits) {
-            return Ok(StairResult {
-                r,
-                end: StairEnd::Budget,
-                last_stop: res.stop,
-                last_theta,
-            });
+        if res.stop == RtrStop::Budget || !budget_left(levels, counters, &opts.limits) {
+            return Ok(end(StairEnd::Budget));
         }
         if r >= opts.r_max {
-            return Ok(StairResult {
-                r,
-                end: StairEnd::MaxRank,
-                last_stop: res.stop,
-                last_theta,
-            });
+            return Ok(end(StairEnd::MaxRank));
         }
         // Per escape at most eig_max_iterations, and never past the global eigen-solver budget.
         let eig_budget = opts.eig_max_iterations.min(
@@ -156,103 +155,104 @@ pub fn riemannian_staircase<P: Problem>(
                 .saturating_sub(counters.eig_iterations),
         );
         if eig_budget == 0 {
-            return Ok(StairResult {
-                r,
-                end: StairEnd::Budget,
-                last_stop: res.stop,
-                last_theta,
-            });
+            return Ok(end(StairEnd::Budget));
         }
-        let eig = min_eigenpair(
-            problem,
-            ctx.lambda,
-            d,
-            n,
-            eig_budget,
-            opts.eig_tol,
-            opts.seed ^ r as u64,
-            counters,
-            ctx.eig,
-        )?;
-        last_theta = Some(eig.theta);
-        if !(eig.theta < -opts.eta * 1e-3) {
-            return Ok(StairResult {
-                r,
-                end: StairEnd::EigenSolver,
-                last_stop: res.stop,
-                last_theta,
-            });
-        }
-        if !escape_saddle(
-            problem,
-            y,
-            Shape { r, d, n },
-            eig.theta,
-            ctx,
-            opts,
-            counters,
-        )? {
-            return Ok(StairResult {
-                r,
-                end: StairEnd::EigenSolver,
-                last_stop: res.stop,
-                last_theta,
-            });
+        match levels.escape(y, shape, f, opts, eig_budget, counters)? {
+            Escape::Lifted { theta } => last_theta = Some(theta),
+            Escape::Failed { theta } => {
+                last_theta = theta.or(last_theta);
+                return Ok(StairResult {
+                    r,
+                    end: StairEnd::EigenSolver,
+                    last_stop: res.stop,
+                    last_theta,
+                });
+            }
         }
         r += 1;
     }
 }
 
-/// Lift Y to rank r + 1 along the eigenvector v (Y+ = retract([Y; 0], alpha [0; v^T])), halving
-/// alpha until the cost decreases and the gradient is large enough for the trust region to move.
-fn escape_saddle<P: Problem>(
+/// Whether a Ritz value is negative enough to escape along: below -eta / 1000.
+pub fn usable_curvature(theta: f64, eta: f64) -> bool {
+    theta < -eta * 1e-3
+}
+
+/// Lift Y (cost `f0`) to rank r + 1 along the unit eigenvector `v` (d n entries):
+/// Y+ = retract([Y; 0], alpha [0; v^T]), halving alpha until the cost decreases and the gradient is
+/// large enough for the trust region to move. `y2` and `dir` need (r + 1) d n entries each.
+/// On failure `y` holds the unlifted point again.
+#[allow(clippy::too_many_arguments)]
+pub fn escape_saddle<P: Problem>(
     problem: &mut P,
     y: &mut [f64],
     shape: Shape,
+    f0: f64,
     theta: f64,
-    ctx: &mut StairCtx<'_, '_>,
-    opts: &StairOptions,
+    v: &[f64],
+    grad_tol: f64,
+    y2: &mut [f64],
+    dir: &mut [f64],
     counters: &mut Counters,
 ) -> Result<bool, OptError> {
     let (r, d, n) = (shape.r, shape.d, shape.n);
     let up = Shape { r: r + 1, d, n };
     let len = up.len();
-    let f0 = inner(&y[..shape.len()], &ctx.yq[..shape.len()]);
-    lift(&y[..shape.len()], shape, r + 1, &mut ctx.y2[..len]);
+    let (y2, dir) = (&mut y2[..len], &mut dir[..len]);
+    lift(&y[..shape.len()], shape, r + 1, y2);
     let alpha_min: f64 = 1e-6;
-    let mut alpha = (16.0 * alpha_min).max(10.0 * opts.rtr.grad_tol / libm::fabs(theta));
-    let v = ctx.eig.vector();
+    let mut alpha = (16.0 * alpha_min).max(10.0 * grad_tol / libm::fabs(theta));
     while alpha >= alpha_min {
         // Direction [0; alpha v^T] in the lifted space (tangent: Y+_i^T dot_i = 0).
-        let dir = &mut ctx.yq[..len];
         dir.fill(0.0);
         for c in 0..d * n {
             dir[c * (r + 1) + r] = alpha * v[c];
         }
-        retract(&ctx.y2[..len], dir, up, &mut y[..len])?;
-        problem.q_product(&y[..len], up, &mut ctx.yq[..len])?;
+        retract(y2, dir, up, &mut y[..len])?;
+        // F and the Riemannian gradient norm at the trial point: grad = Proj(2 Y Q~), in `dir`
+        // (a non-finite F fails the test below and the step is halved).
+        problem.q_product(&y[..len], up, dir)?;
         counters.q_products += 1;
-        let f = inner(&y[..len], &ctx.yq[..len]);
-        // Riemannian gradient norm at the trial point: grad = Proj(2 Y Q~), in the yq buffer.
-        let mut gsq = 0.0;
-        for x in ctx.yq[..len].iter_mut() {
+        let f = inner(&y[..len], dir);
+        for x in dir.iter_mut() {
             *x *= 2.0;
         }
-        project_tangent(&y[..len], &mut ctx.yq[..len], up);
-        for x in ctx.yq[..len].iter() {
+        project_tangent(&y[..len], dir, up);
+        let mut gsq = 0.0;
+        for x in dir.iter() {
             gsq += x * x;
         }
-        if f < f0 && libm::sqrt(gsq) > opts.rtr.grad_tol {
+        if f < f0 && libm::sqrt(gsq) > grad_tol {
             return Ok(true);
         }
         alpha *= 0.5;
     }
     // Restore the unlifted point.
-    let src = &ctx.y2[..len];
     for c in 0..d * n {
         for k in 0..r {
-            y[c * r + k] = src[c * (r + 1) + k];
+            y[c * r + k] = y2[c * (r + 1) + k];
         }
     }
     Ok(false)
+}
+
+/// F(Y) at `y`, with Y Q~ left in `yq` and Lambda = SymBlockDiag(Y^T Y Q~) in `lambda`.
+pub fn evaluate<P: Problem>(
+    problem: &mut P,
+    y: &[f64],
+    shape: Shape,
+    yq: &mut [f64],
+    lambda: &mut [f64],
+    counters: &mut Counters,
+) -> Result<f64, OptError> {
+    let len = shape.len();
+    let f = problem.cost(&y[..len], shape, &mut yq[..len])?;
+    counters.q_products += 1;
+    crate::trust_region::lambda_blocks(
+        &y[..len],
+        &yq[..len],
+        shape,
+        &mut lambda[..shape.n * shape.d * shape.d],
+    );
+    Ok(f)
 }

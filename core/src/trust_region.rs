@@ -166,7 +166,7 @@ impl<'a> RtrScratch<'a> {
     pub fn req(r_max: usize, d: usize, n: usize) -> Req {
         Req::f64s(RTR_VECTORS * r_max * d * n + n * d * d)
     }
-    /// Carve from an arena.
+    /// Carve from an arena, Lambda's blocks included.
     pub fn new(
         r_max: usize,
         d: usize,
@@ -183,6 +183,40 @@ impl<'a> RtrScratch<'a> {
             delta: arena.f64s(len)?,
             hdelta: arena.f64s(len)?,
             lambda: arena.f64s(n * d * d)?,
+        })
+    }
+
+    /// Memory of [`Self::with_lambda`]: the seven vectors alone.
+    pub fn vectors_req(r: usize, d: usize, n: usize) -> Req {
+        Req::f64s(RTR_VECTORS * r * d * n)
+    }
+
+    /// Carve the vectors for rank `r` and use the caller's Lambda buffer (n d^2 entries; its
+    /// contents are overwritten).
+    pub fn with_lambda<'b: 'a>(
+        r: usize,
+        d: usize,
+        n: usize,
+        lambda: &'a mut [f64],
+        arena: &mut Arena<'b>,
+    ) -> Result<Self, OutOfMemory> {
+        let len = r * d * n;
+        if lambda.len() < n * d * d {
+            return Err(OutOfMemory {
+                buffer: crate::error::Buffer::F64,
+                requested: n * d * d,
+                available: lambda.len(),
+            });
+        }
+        Ok(RtrScratch {
+            grad: arena.f64s(len)?,
+            eta: arena.f64s(len)?,
+            heta: arena.f64s(len)?,
+            res: arena.f64s(len)?,
+            z: arena.f64s(len)?,
+            delta: arena.f64s(len)?,
+            hdelta: arena.f64s(len)?,
+            lambda,
         })
     }
 }

@@ -2,7 +2,7 @@
 //! connection Laplacian part directly, the translational part through the cached factor of the
 //! pinned translational Laplacian), Pi (38b), and the objective (11) of poses.
 
-use super::factor::Factor;
+use super::factor::{Analysis, Factor};
 use super::laplacian::{connection_laplacian_product, fill_translational};
 use super::pattern::Kind;
 use super::{MatrixError, PIN};
@@ -27,15 +27,28 @@ pub struct DataMatrices<'a, 'g> {
 }
 
 impl<'a, 'g> DataMatrices<'a, 'g> {
-    /// Build and factor the translational Laplacian; `r_max` is the largest product width needed.
+    /// Analyse, build and factor the translational Laplacian; `r_max` is the largest product
+    /// width needed.
     pub fn new(
         graph: &Graph<'g>,
         r_max: usize,
         arena: &mut Arena<'a>,
     ) -> Result<Self, MatrixError> {
         let (d, n, edges) = (graph.d(), graph.n(), graph.edges());
+        let analysis = Analysis::new(Kind::Translational, d, n, edges, arena)?;
+        Self::from_analysis(graph, &analysis, r_max, arena)
+    }
+
+    /// [`Self::new`] from an existing analysis of the translational Laplacian (kept by the caller).
+    pub fn from_analysis(
+        graph: &Graph<'g>,
+        analysis: &Analysis<'a>,
+        r_max: usize,
+        arena: &mut Arena<'a>,
+    ) -> Result<Self, MatrixError> {
+        let (d, n, edges) = (graph.d(), graph.n(), graph.edges());
         let rhs_w = r_max.max(d);
-        let mut translational = Factor::new(Kind::Translational, d, n, edges, rhs_w, arena)?;
+        let mut translational = analysis.factor(rhs_w, n, arena)?;
         let (sym, values) = translational.fill_target();
         fill_translational(&sym, n, edges, values);
         // A connected graph's reduced Laplacian is positive definite: failure means disconnected.

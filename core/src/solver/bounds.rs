@@ -4,7 +4,13 @@
 use super::{Options, SolveError};
 use crate::certificate::{rounding_floor, test_shift, ShiftTest};
 use crate::graph::Edge;
-use crate::staircase::StairCtx;
+use crate::matrices::Factor;
+
+/// The certificate factor of a bound phase and the Lambda blocks it is assembled with.
+pub(super) struct Certificate<'s, 'f> {
+    pub factor: &'s mut Factor<'f>,
+    pub lambda: &'s [f64],
+}
 
 /// A proven bound and the shift behind it.
 #[derive(Clone, Copy, Debug)]
@@ -35,10 +41,10 @@ struct ShiftSearch<'e> {
 
 impl ShiftSearch<'_> {
     /// Whether lambda_min(S) >= -eta is proven (one numeric factorization).
-    fn test(&mut self, eta: f64, ctx: &mut StairCtx<'_, '_>) -> Result<bool, SolveError> {
+    fn test(&mut self, eta: f64, cert: &mut Certificate<'_, '_>) -> Result<bool, SolveError> {
         let (d, n, edges) = (self.d, self.n, self.edges);
-        let r =
-            test_shift(ctx.cert, d, n, edges, ctx.lambda, eta, None).map_err(SolveError::Sparse)?;
+        let r = test_shift(cert.factor, d, n, edges, cert.lambda, eta, None)
+            .map_err(SolveError::Sparse)?;
         let ok = matches!(r, ShiftTest::Proven { .. });
         self.last = ok.then_some(eta);
         Ok(ok)
@@ -48,7 +54,7 @@ impl ShiftSearch<'_> {
     /// tried by log-bisection, each a numeric refactorization of the same symbolic analysis.
     fn smallest(
         &mut self,
-        ctx: &mut StairCtx<'_, '_>,
+        cert: &mut Certificate<'_, '_>,
         opts: &Options,
         target: f64,
         fresh: bool,
@@ -56,16 +62,16 @@ impl ShiftSearch<'_> {
         let mut best = None;
         let mut hi = opts.eta;
         // The staircase proved eta at this very point unless polishing has moved it since.
-        if fresh || self.test(hi, ctx)? {
+        if fresh || self.test(hi, cert)? {
             best = Some(hi);
             if target < hi {
-                if self.test(target, ctx)? {
+                if self.test(target, cert)? {
                     best = Some(target);
                 } else {
                     let mut lo = target; // failed
                     for _ in 0..6 {
                         let mid = libm::sqrt(lo * hi);
-                        if self.test(mid, ctx)? {
+                        if self.test(mid, cert)? {
                             hi = mid;
                             best = Some(mid);
                         } else {
@@ -81,14 +87,14 @@ impl ShiftSearch<'_> {
     /// No certificate at opts.eta: larger shifts still give a true (loose) bound.
     fn loose(
         &mut self,
-        ctx: &mut StairCtx<'_, '_>,
+        cert: &mut Certificate<'_, '_>,
         opts: &Options,
         sdp_value: f64,
     ) -> Result<Option<f64>, SolveError> {
         let mut eta = opts.eta.max(1e-6) * 10.0;
         let scale = libm::fabs(sdp_value).max(1.0);
         for _ in 0..12 {
-            if self.test(eta, ctx)? {
+            if self.test(eta, cert)? {
                 return Ok(Some(eta));
             }
             eta *= 10.0;
@@ -107,7 +113,7 @@ impl ShiftSearch<'_> {
 /// larger shifts are tried so that even an uncertified result carries a true (loose) bound.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn best_bound(
-    ctx: &mut StairCtx<'_, '_>,
+    cert: &mut Certificate<'_, '_>,
     edges: &[Edge],
     d: usize,
     n: usize,
@@ -139,16 +145,16 @@ pub(super) fn best_bound(
             0.9 * opts.gap_tol * libm::fabs(sdp_value)
         };
         let target = (want / dn).min(opts.eta).max(opts.eta * 1e-14);
-        search.smallest(ctx, opts, target, fresh)?
+        search.smallest(cert, opts, target, fresh)?
     } else {
-        search.loose(ctx, opts, sdp_value)?
+        search.loose(cert, opts, sdp_value)?
     };
     let Some(eta) = best else {
         return Ok(Bound::NONE);
     };
     // The floor belongs to the factorization at `eta`: refactor only if another one came after
     // (deterministic: it succeeds again).
-    if search.last != Some(eta) && !search.test(eta, ctx)? {
+    if search.last != Some(eta) && !search.test(eta, cert)? {
         return Ok(Bound::NONE);
     }
     // The floor of the explicit matrix is what the bound uses; the floor carried through the Schur
@@ -156,11 +162,11 @@ pub(super) fn best_bound(
     // A floor below half of what the budget leaves beside eta needs no a posteriori residual.
     let enough = 0.5 * (room / dn - eta).max(0.0);
     let (floor, floor_schur) = rounding_floor(
-        ctx.cert,
+        cert.factor,
         d,
         n,
         edges,
-        ctx.lambda,
+        cert.lambda,
         eta,
         amplification,
         enough,
@@ -175,11 +181,11 @@ pub(super) fn best_bound(
             floor,
             floor_schur,
         } = test_shift(
-            ctx.cert,
+            cert.factor,
             d,
             n,
             edges,
-            ctx.lambda,
+            cert.lambda,
             eta2,
             Some((amplification, 0.0)),
         )

@@ -172,6 +172,7 @@ fn combine(a: Report, b: Report) -> Report {
         gap,
         relative_gap,
         rank: a.rank.max(b.rank),
+        max_rank: a.max_rank.min(b.max_rank),
         solution_rank: a.solution_rank.max(b.solution_rank),
         counters,
         factors: a.factors,

@@ -47,6 +47,11 @@ impl From<MatrixError> for SolveError {
         }
     }
 }
+impl From<SparseError> for SolveError {
+    fn from(e: SparseError) -> Self {
+        MatrixError::Sparse(e).into()
+    }
+}
 impl From<OptError> for SolveError {
     fn from(e: OptError) -> Self {
         SolveError::Numerical(e)

@@ -8,27 +8,45 @@
 //! The steps are `#[inline(always)]`: one frame, as when they were one function, keeps the
 //! firmware's measured stack high-water (firmware-sim) close to where it was.
 
+/// Run `$body` (a block returning `Result<_, SolveError>`) with `$s`, a scope of `$arena`; the
+/// scope's memory returns to the arena afterwards and its high-water mark is folded back.
+macro_rules! in_scope {
+    ($arena:expr, |$s:ident| $body:block) => {{
+        let (result, peak) = {
+            let mut $s = $arena.scope();
+            #[allow(clippy::redundant_closure_call)]
+            let result = (|| -> Result<_, SolveError> { $body })();
+            (result, $s.high_water())
+        };
+        $arena.absorb(peak);
+        result
+    }};
+}
+
 mod bounds;
 mod components;
 mod error;
+pub mod memory;
 mod options;
+mod phases;
 mod report;
 mod setup;
 mod verify;
 
 pub use components::{solve, solve_timed};
 pub use error::SolveError;
+pub use memory::{Footprint, Phase};
 pub use options::{Initialization, Options, Preconditioner};
 pub use report::{Report, Status, Timings};
 
 use crate::graph::{Graph, Pose};
-use crate::problem::{prepare_preconditioner, Problem, SeSync};
-use crate::staircase::{riemannian_staircase, StairCtx, StairEnd};
+use crate::staircase::{riemannian_staircase, StairEnd};
 use crate::stiefel::Shape;
 use crate::trust_region::{Clock, Counters, NoClock};
 use crate::workspace::Arena;
-use setup::Buffers;
-use verify::{verify_and_round, Rounded};
+use phases::Phases;
+use setup::Persistent;
+use verify::verify_and_round;
 
 /// Solve a connected graph. `poses` receives the estimate (length n).
 pub fn solve_connected(
@@ -50,77 +68,58 @@ fn solve_connected_into(
     clock: &mut dyn Clock,
 ) -> Result<Report, SolveError> {
     let t_start = clock.micros();
-    let (d, n, edges) = (graph.d(), graph.n(), graph.edges());
+    let (d, n) = (graph.d(), graph.n());
     opts.validate(d)?;
     check_output(n, poses.len(), map)?;
-    // Construct: data matrices, factors, buffers.
-    let mut b = Buffers::new(graph, opts, arena)?;
-    let factors = b.factor_sizes();
-    // Initialize: Y0; then the amplification bound and the preconditioner (y2 is scratch until
-    // the staircase).
-    b.initialize(opts, d, n, edges)?;
-    let amplification = b.dm.amplification_bound(b.y2).map_err(SolveError::Sparse)?;
-    prepare_preconditioner(d, n, edges, &mut b.rotf, b.jacobi, b.y2).map_err(SolveError::Sparse)?;
-    let mut problem = SeSync {
-        dm: &mut b.dm,
-        precond: &mut b.rotf,
+    // Construct: analyses, the largest rank that fits, data matrices, Y.
+    let mut p = Persistent::new(graph, opts, arena)?;
+    let factors = p.factor_sizes();
+    // Initialize: Y0, the amplification bound, the preconditioner's regularization.
+    let init = p.initialize(opts, arena)?;
+    let mut phases = Phases {
+        arena,
+        dm: &mut p.dm,
+        rot: p.rot,
+        cert: p.cert,
+        lambda: p.lambda,
+        jacobi: p.jacobi,
         kind: opts.preconditioner,
-        jacobi: b.jacobi,
+        shift: init.shift,
         deadline_us: t_start.saturating_add(opts.limits.time_us),
         clock,
-    };
-    let t_init = problem.now_us();
-    // Staircase (Algorithm 1), verifying at every rank.
-    let mut ctx = StairCtx {
-        cert: &mut b.cert,
-        rtr: &mut b.rtr,
-        eig: &mut b.eig,
-        yq: b.yq,
-        lambda: b.lambda,
-        y2: b.y2,
+        limits: opts.limits,
+        eig_block: opts.eig_block_size,
+        optimize_us: 0,
         verify_us: 0,
     };
+    let t_init = phases.clock.micros();
+    // Staircase (Algorithm 1), verifying at every rank, up to the rank the memory allows.
     let mut counters = Counters::default();
-    let stair_opts = opts.staircase();
-    let stair = riemannian_staircase(
-        &mut problem,
-        edges,
-        d,
-        n,
-        opts.r0,
-        b.y,
-        &stair_opts,
-        &mut counters,
-        &mut ctx,
-    )?;
-    let t_stair = problem.now_us();
-    let mut timings = Timings {
-        init_us: t_init.saturating_sub(t_start),
-        optimize_us: t_stair.saturating_sub(t_init).saturating_sub(ctx.verify_us),
-        verify_us: ctx.verify_us,
-        round_us: 0,
-    };
+    let mut stair_opts = opts.staircase();
+    stair_opts.r_max = p.r_top;
+    let stair = riemannian_staircase(&mut phases, n, d, opts.r0, p.y, &stair_opts, &mut counters)?;
     // Verify, round, translations (polished while the bound is loose and budget remains).
     let shape = Shape { r: stair.r, d, n };
     let verified = stair.end == StairEnd::Verified;
-    let mut out = Rounded {
-        rot: b.rot,
-        trans: b.trans,
-    };
+    let mut round_us = 0;
+    let mut write = |rot: &[f64], trans: &[f64]| write_poses(d, n, rot, trans, map, poses);
     let est = verify_and_round(
-        &mut problem,
-        &mut ctx,
-        edges,
-        b.y,
+        &mut phases,
+        p.y,
         shape,
         verified,
         opts,
-        amplification,
-        &mut out,
+        init.amplification,
+        &mut write,
         &mut counters,
-        &mut timings,
+        &mut round_us,
     )?;
-    write_poses(d, n, &out, map, poses);
+    let timings = Timings {
+        init_us: t_init.saturating_sub(t_start),
+        optimize_us: phases.optimize_us,
+        verify_us: phases.verify_us,
+        round_us,
+    };
     let sdp_certified = verified && est.bound.lower_bound.is_finite();
     let gap = est.cost - est.bound.lower_bound;
     let certified = sdp_certified && gap <= est.allowed;
@@ -142,6 +141,7 @@ fn solve_connected_into(
         gap,
         relative_gap: gap / libm::fabs(est.cost).max(1e-300),
         rank: stair.r,
+        max_rank: p.r_top,
         solution_rank: est.solution_rank,
         counters,
         factors,
@@ -171,16 +171,23 @@ fn check_output(n: usize, poses: usize, map: Option<&[u32]>) -> Result<(), Solve
     Ok(())
 }
 
-/// Pose k of the estimate to `poses[map[k]]` (or `poses[k]`).
+/// Pose k of the estimate (rotations d x dn, translations n x d) to `poses[map[k]]` (or `poses[k]`).
 #[inline(always)]
-fn write_poses(d: usize, n: usize, est: &Rounded<'_>, map: Option<&[u32]>, poses: &mut [Pose]) {
+fn write_poses(
+    d: usize,
+    n: usize,
+    rot: &[f64],
+    trans: &[f64],
+    map: Option<&[u32]>,
+    poses: &mut [Pose],
+) {
     for k in 0..n {
         let mut pose = Pose {
             r: [0.0; 9],
             t: [0.0; 3],
         };
-        pose.r[..d * d].copy_from_slice(&est.rot[k * d * d..(k + 1) * d * d]);
-        pose.t[..d].copy_from_slice(&est.trans[k * d..(k + 1) * d]);
+        pose.r[..d * d].copy_from_slice(&rot[k * d * d..(k + 1) * d * d]);
+        pose.t[..d].copy_from_slice(&trans[k * d..(k + 1) * d]);
         let slot = map.map_or(k, |m| m[k] as usize);
         poses[slot] = pose;
     }

@@ -49,6 +49,9 @@ pub struct Options {
     pub polish_rounds: usize,
     /// Seed for the eigen-solver start (and nothing else: output is deterministic).
     pub seed: u64,
+    /// Bytes of workspace the solve may use (`usize::MAX`: all of the arena). The staircase climbs
+    /// only as high as its phases fit in the smaller of this and the arena ([`super::Report::max_rank`]).
+    pub memory_limit: usize,
 }
 
 impl Default for Options {
@@ -68,6 +71,7 @@ impl Default for Options {
             eig_block_size: 1,
             polish_rounds: 3,
             seed: 0x5e5e_5e5e,
+            memory_limit: usize::MAX,
         }
     }
 }

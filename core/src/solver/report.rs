@@ -74,6 +74,8 @@ pub struct Report {
     pub relative_gap: f64,
     /// Final staircase rank.
     pub rank: usize,
+    /// The largest rank the staircase could climb to: `r_max`, or less when the memory held less.
+    pub max_rank: usize,
     /// Numerical rank of the final Y (singular values above 1e-6 of the largest).
     pub solution_rank: usize,
     /// Work done.
@@ -100,6 +102,7 @@ impl Report {
         gap: f64::INFINITY,
         relative_gap: f64::INFINITY,
         rank: 0,
+        max_rank: 0,
         solution_rank: 0,
         counters: Counters {
             staircase_levels: 0,

@@ -1,79 +1,88 @@
-//! Construct and initialize: the data matrices, the two further factors and every buffer of one
-//! solve, carved from the arena in the order [`crate::plan`] replays; then the starting point Y0.
+//! Construct and initialize: the three symbolic analyses, the largest staircase rank that fits the
+//! arena, the data matrices and the point Y (held for the whole solve), then the starting point Y0
+//! and the preconditioner's regularization (in scopes of their own). The order of the allocations
+//! is the one [`super::memory`] describes.
 
-use super::{Initialization, Options, SolveError};
-use crate::certificate::EigScratch;
+use super::memory::Footprint;
+use super::{Initialization, Options, Preconditioner, SolveError};
 use crate::chordal::chordal_initialization;
-use crate::error::GraphError;
-use crate::graph::{Edge, Graph};
-use crate::matrices::{DataMatrices, Factor, FactorSizes, Kind, MatrixError};
+use crate::error::{Buffer, GraphError};
+use crate::graph::Graph;
+use crate::matrices::{Analysis, DataMatrices, FactorSizes, Kind, MatrixError};
+use crate::problem::{jacobi_diagonal, regularization_shift};
 use crate::sparse::SparseError;
 use crate::stiefel::{lift, random_point, Rng, Shape};
-use crate::trust_region::{OptError, RtrScratch};
-use crate::workspace::Arena;
+use crate::trust_region::OptError;
+use crate::workspace::{Arena, OutOfMemory, Req};
 
-/// Everything one connected solve holds.
-pub(super) struct Buffers<'a, 'g> {
+/// What one connected solve holds from start to end.
+pub(super) struct Persistent<'a, 'g> {
     /// Q~ products and translation recovery (factor of the translational Laplacian).
     pub dm: DataMatrices<'a, 'g>,
-    /// The rotational factor: chordal initialization, then the preconditioner.
-    pub rotf: Factor<'a>,
-    /// The certificate factor.
-    pub cert: Factor<'a>,
-    /// The staircase point (r_max * dn).
+    /// Analysis of L(G~rho): chordal initialization and the Cholesky preconditioner.
+    pub rot: Analysis<'a>,
+    /// Analysis of the certificate matrix.
+    pub cert: Analysis<'a>,
+    /// The staircase point (r_top d n).
     pub y: &'a mut [f64],
-    /// A second point (r_max * dn): lifting, and scratch before the staircase.
-    pub y2: &'a mut [f64],
-    /// Y Q~ (r_max * dn).
-    pub yq: &'a mut [f64],
     /// Lambda blocks (n d^2).
     pub lambda: &'a mut [f64],
-    /// Rotations (d x dn).
-    pub rot: &'a mut [f64],
-    /// Translations (n x d).
-    pub trans: &'a mut [f64],
     /// The Jacobi diagonal (n).
     pub jacobi: &'a mut [f64],
-    /// Trust-region scratch.
-    pub rtr: RtrScratch<'a>,
-    /// Eigen-solver scratch.
-    pub eig: EigScratch<'a>,
+    /// The largest rank the staircase may climb to: r_max, or less if the arena holds less.
+    pub r_top: usize,
 }
 
-impl<'a, 'g> Buffers<'a, 'g> {
-    /// Build and factor the data matrices, analyse the rotational and certificate factors, and
-    /// carve the vectors. The order of the allocations is the plan's.
-    #[inline(always)]
+/// The Q~ products' analysis and what the preconditioner needs, from [`Persistent::initialize`].
+pub(super) struct Initialized {
+    /// Bound on ||L_r^-1 V_r|| (the certificate's rigorous floor).
+    pub amplification: f64,
+    /// Regularization of the Cholesky preconditioner.
+    pub shift: f64,
+}
+
+impl<'a, 'g> Persistent<'a, 'g> {
+    /// Analyse the three matrices, choose r_top (the largest rank whose phases all fit what the
+    /// arena had free, within `opts.memory_limit`), then build and factor the data matrices and
+    /// carve Y, Lambda and the Jacobi diagonal. Too little memory for r0 is an error here, before
+    /// any numeric work.
     pub fn new(
         graph: &Graph<'g>,
         opts: &Options,
         arena: &mut Arena<'a>,
     ) -> Result<Self, SolveError> {
         let (d, n, edges) = (graph.d(), graph.n(), graph.edges());
-        let r_max = opts.r_max;
-        let dm = DataMatrices::new(graph, r_max, arena).map_err(|e| match e {
+        let avail = arena.available();
+        let before = arena.in_use();
+        let t = Analysis::new(Kind::Translational, d, n, edges, arena)?;
+        let rot = Analysis::new(Kind::Rotational, d, n, edges, arena)?;
+        let cert = Analysis::new(Kind::Certificate, d, n, edges, arena)?;
+        let kept = arena.in_use();
+        let analyses = Req {
+            f64s: kept.f64s - before.f64s,
+            idx: kept.idx - before.idx,
+        };
+        let sizes = [t.sizes(), rot.sizes(), cert.sizes()];
+        // The analyses are done: only what follows them has to fit.
+        let fp = Footprint::new(d, n, opts, sizes, analyses, Req::EMPTY);
+        let Some(r_top) = fp.fit(opts.r_max, avail, opts.memory_limit) else {
+            return Err(out_of_memory(fp.total(opts.r0), avail));
+        };
+        let dm = DataMatrices::from_analysis(graph, &t, r_top, arena).map_err(|e| match e {
             // The pinned translational Laplacian is singular exactly when the graph is disconnected.
             MatrixError::Sparse(SparseError::NotPositiveDefinite { .. }) => {
                 SolveError::Graph(GraphError::Empty)
             }
             other => other.into(),
         })?;
-        let rotf = Factor::new(Kind::Rotational, d, n, edges, r_max, arena)?;
-        let cert = Factor::new(Kind::Certificate, d, n, edges, 1, arena)?;
-        let len = r_max * d * n;
-        Ok(Buffers {
+        Ok(Persistent {
             dm,
-            rotf,
+            rot,
             cert,
-            y: arena.f64s(len)?,
-            y2: arena.f64s(len)?,
-            yq: arena.f64s(len)?,
+            y: arena.f64s(r_top * d * n)?,
             lambda: arena.f64s(n * d * d)?,
-            rot: arena.f64s(n * d * d)?,
-            trans: arena.f64s(n * d)?,
             jacobi: arena.f64s(n)?,
-            rtr: RtrScratch::new(r_max, d, n, arena)?,
-            eig: EigScratch::new(d, n, opts.eig_block_size, arena)?,
+            r_top,
         })
     }
 
@@ -81,39 +90,68 @@ impl<'a, 'g> Buffers<'a, 'g> {
     pub fn factor_sizes(&self) -> [FactorSizes; 3] {
         [
             self.dm.translational.sizes(),
-            self.rotf.sizes(),
+            self.rot.sizes(),
             self.cert.sizes(),
         ]
     }
 
-    /// Y0 at rank r0 (before the rotational factor becomes the preconditioner): the chordal
-    /// relaxation (through the rotational factor and `rot`) lifted to rank r0, or a random point.
-    #[inline(always)]
+    /// Y0 at rank r0: the chordal relaxation (through a rotational factor) lifted to rank r0, or a
+    /// random point; then the amplification bound, the preconditioner's regularization and the
+    /// Jacobi diagonal. Each in a scope of `arena`.
     pub fn initialize(
         &mut self,
         opts: &Options,
-        d: usize,
-        n: usize,
-        edges: &[Edge],
-    ) -> Result<(), SolveError> {
+        arena: &mut Arena<'_>,
+    ) -> Result<Initialized, SolveError> {
+        let (d, n, edges) = (self.dm.d, self.dm.n, self.dm.edges);
         let shape0 = Shape { r: opts.r0, d, n };
-        match opts.init {
-            Initialization::Chordal => {
-                chordal_initialization(d, n, edges, &mut self.rotf, self.rot)?;
-                // Y0 = [R; 0]: R is d x dn column-major, i.e. shape (d, d, n).
-                lift(
-                    self.rot,
-                    Shape { r: d, d, n },
-                    opts.r0,
-                    &mut self.y[..shape0.len()],
-                );
+        let y0 = &mut self.y[..shape0.len()];
+        let rot = &self.rot;
+        in_scope!(arena, |s| {
+            match opts.init {
+                Initialization::Chordal => {
+                    let mut f = rot.factor(d, n, &mut s)?;
+                    let r = s.f64s(n * d * d)?;
+                    chordal_initialization(d, n, edges, &mut f, r)?;
+                    // Y0 = [R; 0]: R is d x dn column-major, i.e. shape (d, d, n).
+                    lift(r, Shape { r: d, d, n }, opts.r0, y0);
+                }
+                Initialization::Random(seed) => {
+                    let mut rng = Rng::new(seed);
+                    random_point(&mut rng, shape0, y0).map_err(OptError::Dense)?;
+                }
             }
-            Initialization::Random(seed) => {
-                let mut rng = Rng::new(seed);
-                random_point(&mut rng, shape0, &mut self.y[..shape0.len()])
-                    .map_err(OptError::Dense)?;
-            }
-        }
-        Ok(())
+            Ok(())
+        })?;
+        let dm = &mut self.dm;
+        let out = in_scope!(arena, |s| {
+            let buf = s.f64s(2 * d * n)?;
+            let amplification = dm.amplification_bound(&mut buf[..n + d * n])?;
+            let shift = if opts.preconditioner == Preconditioner::RegularizedCholesky {
+                regularization_shift(d, n, edges, buf)
+            } else {
+                0.0
+            };
+            Ok(Initialized {
+                amplification,
+                shift,
+            })
+        })?;
+        jacobi_diagonal(edges, self.jacobi);
+        Ok(out)
     }
+}
+
+/// The typed error for a `need` that `avail` does not hold (the first buffer that is short).
+fn out_of_memory(need: Req, avail: Req) -> SolveError {
+    let (buffer, requested, available) = if need.f64s > avail.f64s {
+        (Buffer::F64, need.f64s, avail.f64s)
+    } else {
+        (Buffer::Index, need.idx, avail.idx)
+    };
+    SolveError::OutOfMemory(OutOfMemory {
+        buffer,
+        requested,
+        available,
+    })
 }

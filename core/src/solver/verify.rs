@@ -2,14 +2,11 @@
 //! polish with tighter trust-region rounds while the bound is loose and budget remains.
 
 use super::bounds::{best_bound, Bound};
-use super::{Options, SolveError, Timings};
-use crate::graph::Edge;
-use crate::problem::{Problem, SeSync};
-use crate::rounding::round_solution;
-use crate::staircase::{evaluate, StairCtx};
+use super::phases::Phases;
+use super::{Options, SolveError};
+use crate::staircase::Levels;
 use crate::stiefel::Shape;
-use crate::translations::recover_translations;
-use crate::trust_region::{rtr, Counters, OptError, RtrScratch};
+use crate::trust_region::Counters;
 
 /// The rounded estimate and what was proven about it.
 #[derive(Clone, Copy, Debug)]
@@ -28,55 +25,47 @@ pub(super) struct Estimate {
     pub polish: usize,
 }
 
-/// Where the rounded estimate goes: rotations (d x dn column-major) and translations (n x d).
-pub(super) struct Rounded<'s> {
-    pub rot: &'s mut [f64],
-    pub trans: &'s mut [f64],
-}
-
 /// Verify, round and recover translations at the staircase's final point `y` (rank `shape.r`),
 /// polishing while that sharpens the bound. `verified`: the staircase proved its certificate.
+/// `write` receives each rounded estimate (the last one is the result).
 #[allow(clippy::too_many_arguments)]
-#[inline(always)]
 pub(super) fn verify_and_round(
-    problem: &mut SeSync<'_, '_, '_>,
-    ctx: &mut StairCtx<'_, '_>,
-    edges: &[Edge],
+    phases: &mut Phases<'_, '_, '_>,
     y: &mut [f64],
     shape: Shape,
     verified: bool,
     opts: &Options,
     amplification: f64,
-    out: &mut Rounded<'_>,
+    write: &mut dyn FnMut(&[f64], &[f64]),
     counters: &mut Counters,
-    timings: &mut Timings,
+    round_us: &mut u64,
 ) -> Result<Estimate, SolveError> {
     let (d, n) = (shape.d, shape.n);
     let dn = (d * n) as f64;
+    let edges = phases.dm.edges;
     let mut polish = 0usize;
     let mut last_eta = f64::INFINITY;
     loop {
-        let sdp_value = evaluate(problem, y, shape, ctx, counters)?;
-        let t0 = problem.now_us();
-        let (solution_rank, cost) = round(problem, &y[..shape.len()], shape, out, ctx.y2)?;
-        let t1 = problem.now_us();
-        timings.round_us += t1.saturating_sub(t0);
+        let sdp_value = phases.evaluate(y, shape, counters)?;
+        let t0 = phases.clock.micros();
+        let (solution_rank, cost) = phases.round(y, shape, write)?;
+        *round_us += phases.clock.micros().saturating_sub(t0);
         let allowed = opts.allowed_gap(cost);
-        let bound = best_bound(
-            ctx,
-            edges,
-            d,
-            n,
-            sdp_value,
-            cost,
-            opts,
-            verified,
-            polish == 0,
-            allowed,
-            amplification,
-        );
-        timings.verify_us += problem.now_us().saturating_sub(t1);
-        let bound = bound?;
+        let bound = phases.with_certificate(|c| {
+            best_bound(
+                c,
+                edges,
+                d,
+                n,
+                sdp_value,
+                cost,
+                opts,
+                verified,
+                polish == 0,
+                allowed,
+                amplification,
+            )
+        })?;
         let mut estimate = Estimate {
             cost,
             sdp_value,
@@ -97,54 +86,25 @@ pub(super) fn verify_and_round(
             return Ok(estimate);
         }
         polish += 1;
-        if !polish_round(
-            problem, y, shape, opts, polish, sdp_value, counters, ctx.rtr, timings,
-        )? {
+        if !polish_round(phases, y, shape, opts, polish, sdp_value, counters)? {
             // Nothing moved (budget or already stationary): the next round would repeat this one.
-            estimate.sdp_value = evaluate(problem, y, shape, ctx, counters)?;
+            estimate.sdp_value = phases.evaluate(y, shape, counters)?;
             estimate.polish = polish;
             return Ok(estimate);
         }
     }
 }
 
-/// Round Y to rotations (Algorithm 2), recover their optimal translations (20), and evaluate the
-/// rounded cost F(Q~ R^T R) using `buf` (>= d * dn) as scratch. Returns (rank of Y, cost).
-#[inline(always)]
-fn round(
-    problem: &mut SeSync<'_, '_, '_>,
-    y: &[f64],
-    shape: Shape,
-    out: &mut Rounded<'_>,
-    buf: &mut [f64],
-) -> Result<(usize, f64), SolveError> {
-    let spectrum = round_solution(y, shape, out.rot).map_err(OptError::Dense)?;
-    let solution_rank = spectrum.rank(1e-6);
-    recover_translations(problem.dm, out.rot, out.trans).map_err(SolveError::Sparse)?;
-    // The rounded rotations as a rank-d point.
-    let rank_d = Shape {
-        r: shape.d,
-        ..shape
-    };
-    let len = rank_d.len();
-    let cost = problem.cost(&out.rot[..len], rank_d, &mut buf[..len])?;
-    Ok((solution_rank, cost))
-}
-
 /// One polishing round: the trust region at a tighter gradient tolerance (round `polish`, 1-based).
 /// Returns whether it moved.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
 fn polish_round(
-    problem: &mut SeSync<'_, '_, '_>,
+    phases: &mut Phases<'_, '_, '_>,
     y: &mut [f64],
     shape: Shape,
     opts: &Options,
     polish: usize,
     sdp_value: f64,
     counters: &mut Counters,
-    scratch: &mut RtrScratch<'_>,
-    timings: &mut Timings,
 ) -> Result<bool, SolveError> {
     let mut tight = opts.rtr;
     let scale = libm::fabs(sdp_value).max(1e-300);
@@ -157,8 +117,6 @@ fn polish_round(
     tight.step_tol = 0.0;
     tight.max_iterations = 10;
     let before = counters.rtr_iterations;
-    let t0 = problem.now_us();
-    rtr(problem, y, shape, &tight, opts.limits, counters, scratch)?;
-    timings.optimize_us += problem.now_us().saturating_sub(t0);
+    phases.optimize(y, shape, &tight, counters)?;
     Ok(counters.rtr_iterations != before)
 }

@@ -40,9 +40,11 @@ pub struct NumericCholesky<'a> {
 impl<'a> NumericCholesky<'a> {
     /// Exact memory [`Self::new`] carves for this analysis.
     pub fn req(sym: &SymbolicCholesky<'_>) -> Req {
-        let n = sym.n();
-        let nnz_l = sym.nnz_l();
-        let nnz_a = sym.nnz_a();
+        Self::req_of(sym.n(), sym.nnz_a(), sym.nnz_l())
+    }
+
+    /// [`Self::req`] from the sizes alone: order n, entries of A's upper triangle and of L.
+    pub const fn req_of(n: usize, nnz_a: usize, nnz_l: usize) -> Req {
         Req::f64s(
             nnz_l
                 .saturating_add(nnz_a)

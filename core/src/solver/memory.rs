@@ -1,0 +1,245 @@
+//! The memory of one connected solve, phase by phase: what is held for the whole solve, and what
+//! each phase carves in a scope and returns. The solve and [`crate::plan`] both use this
+//! arithmetic, so the plan is the high-water mark.
+//!
+//! Held for the whole solve (in this order): the three symbolic analyses (translational,
+//! rotational, certificate: indices only), the translational factor with its solve scratch, the
+//! point Y (r_top d n), Lambda (n d^2) and the Jacobi diagonal (n). Then, one at a time:
+//! - init: the rotational factor and the chordal rotations, then the scratch of the
+//!   preconditioner's regularization and of the amplification bound;
+//! - optimize(r): the preconditioner factor (Cholesky only) and the trust region's 7 r d n vectors;
+//! - verify(r): Y Q~ (r d n), then the certificate factor;
+//! - escape(r): the preconditioner factor, the eigen-solver's blocks, and two (r + 1) d n points;
+//! - round: rotations, translations and the rounded cost's Y Q~ (d d n each at most).
+
+use super::{Initialization, Options, Preconditioner};
+use crate::certificate::eig_req;
+use crate::matrices::{Factor, FactorSizes};
+use crate::sparse::NumericCholesky;
+use crate::trust_region::RtrScratch;
+use crate::workspace::Req;
+
+/// A phase of the solve.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum Phase {
+    /// Symbolic analyses of the three matrices (pattern and ordering scratch).
+    #[default]
+    Analysis,
+    /// Chordal initialization and preconditioner regularization.
+    Init,
+    /// The trust region at one rank.
+    Optimize,
+    /// Verification: F(Y), Lambda and the certificate factor (also the bounds after the staircase).
+    Verify,
+    /// Saddle escape: eigen-solver and the lift to the next rank.
+    Escape,
+    /// Rounding, translations and the rounded cost.
+    Round,
+}
+
+impl Phase {
+    /// Every phase, in solve order.
+    pub const ALL: [Phase; 6] = [
+        Phase::Analysis,
+        Phase::Init,
+        Phase::Optimize,
+        Phase::Verify,
+        Phase::Escape,
+        Phase::Round,
+    ];
+
+    /// A short name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::Analysis => "analysis",
+            Phase::Init => "init",
+            Phase::Optimize => "optimize",
+            Phase::Verify => "verify",
+            Phase::Escape => "escape",
+            Phase::Round => "round",
+        }
+    }
+}
+
+/// Indices of the three factors in [`Footprint::factors`].
+const TRANSLATIONAL: usize = 0;
+const ROTATIONAL: usize = 1;
+const CERTIFICATE: usize = 2;
+
+/// Everything that decides the memory of one connected solve.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Footprint {
+    /// Dimension.
+    pub d: usize,
+    /// Poses.
+    pub n: usize,
+    /// First staircase rank.
+    pub r0: usize,
+    /// Sizes of the translational, rotational and certificate matrices and factors.
+    pub factors: [FactorSizes; 3],
+    /// What the three analyses keep.
+    pub analyses: Req,
+    /// The high-water mark while analysing (analyses kept so far plus pattern and ordering scratch).
+    pub analysis_peak: Req,
+    /// Chordal initialization (else random: no factor at init).
+    pub chordal: bool,
+    /// The Cholesky preconditioner (a rotational factor while optimizing and escaping).
+    pub cholesky: bool,
+    /// LOBPCG block size.
+    pub eig_block: usize,
+}
+
+impl Footprint {
+    /// The footprint of a graph whose analyses measured `factors`, `analyses`, `analysis_peak`.
+    pub fn new(
+        d: usize,
+        n: usize,
+        opts: &Options,
+        factors: [FactorSizes; 3],
+        analyses: Req,
+        analysis_peak: Req,
+    ) -> Footprint {
+        Footprint {
+            d,
+            n,
+            r0: opts.r0,
+            factors,
+            analyses,
+            analysis_peak,
+            chordal: opts.init == Initialization::Chordal,
+            cholesky: opts.preconditioner == Preconditioner::RegularizedCholesky,
+            eig_block: opts.eig_block_size,
+        }
+    }
+
+    /// A numeric factor of matrix `k` (0 translational, 1 rotational, 2 certificate) with solve
+    /// scratch for `max_rhs` right-hand sides.
+    pub fn factor_req(&self, k: usize, max_rhs: usize) -> Req {
+        let f = self.factors[k];
+        NumericCholesky::req_of(f.dim, f.nnz_a, f.nnz_l)
+            .and(Req::f64s(Factor::work_len(f.dim, max_rhs, self.n)))
+            .and(Req::idx(2 * f.dim))
+    }
+
+    /// One point of St(d, r)^n.
+    fn point(&self, r: usize) -> Req {
+        Req::f64s(r * self.d * self.n)
+    }
+
+    /// Width of the translational solves for products up to rank `r_top`.
+    pub(crate) fn rhs_width(&self, r_top: usize) -> usize {
+        r_top.max(self.d)
+    }
+
+    /// Held for the whole solve at largest rank `r_top`.
+    pub fn persistent(&self, r_top: usize) -> Req {
+        let (d, n) = (self.d, self.n);
+        let w = self.rhs_width(r_top);
+        self.analyses
+            .and(self.factor_req(TRANSLATIONAL, w))
+            .and(Req::f64s(n * w))
+            .and(self.point(r_top))
+            .and(Req::f64s(n * d * d + n))
+    }
+
+    /// Initialization (beyond the persistent part).
+    pub fn init(&self) -> Req {
+        let (d, n) = (self.d, self.n);
+        let chordal = if self.chordal {
+            self.factor_req(ROTATIONAL, d).and(Req::f64s(n * d * d))
+        } else {
+            Req::EMPTY
+        };
+        chordal.or(Req::f64s(2 * d * n))
+    }
+
+    /// The trust region at rank r.
+    pub fn optimize(&self, r: usize) -> Req {
+        let pre = if self.cholesky {
+            self.factor_req(ROTATIONAL, r)
+        } else {
+            Req::EMPTY
+        };
+        pre.and(RtrScratch::vectors_req(r, self.d, self.n))
+    }
+
+    /// Verification at rank r (and the bounds).
+    pub fn verify(&self, r: usize) -> Req {
+        self.point(r).or(self.factor_req(CERTIFICATE, 1))
+    }
+
+    /// Escape from rank r to r + 1.
+    pub fn escape(&self, r: usize) -> Req {
+        let pre = if self.cholesky {
+            self.factor_req(ROTATIONAL, 1)
+        } else {
+            Req::EMPTY
+        };
+        pre.and(eig_req(self.d, self.n, self.eig_block))
+            .and(self.point(r + 1))
+            .and(self.point(r + 1))
+    }
+
+    /// Rounding and translations.
+    pub fn round(&self) -> Req {
+        let (d, n) = (self.d, self.n);
+        Req::f64s(n * d * d + n * d).and(self.point(d))
+    }
+
+    /// The peak of each phase (persistent part included; Analysis as measured) for a solve that
+    /// ends at rank `r_final` of a staircase planned up to `r_top`, with an escape attempted at
+    /// `r_final` itself when `escape_at_final`.
+    pub fn phases(&self, r_top: usize, r_final: usize, escape_at_final: bool) -> [(Phase, Req); 6] {
+        let base = self.persistent(r_top);
+        let last_escape = if escape_at_final {
+            Some(r_final)
+        } else if r_final > self.r0 {
+            Some(r_final - 1)
+        } else {
+            None
+        };
+        let escape = last_escape.map_or(Req::EMPTY, |r| base.and(self.escape(r)));
+        [
+            (Phase::Analysis, self.analysis_peak),
+            (Phase::Init, base.and(self.init())),
+            (Phase::Optimize, base.and(self.optimize(r_final))),
+            (Phase::Verify, base.and(self.verify(r_final))),
+            (Phase::Escape, escape),
+            (Phase::Round, base.and(self.round())),
+        ]
+    }
+
+    /// The high-water mark of such a solve.
+    pub fn peak(&self, r_top: usize, r_final: usize, escape_at_final: bool) -> Req {
+        self.phases(r_top, r_final, escape_at_final)
+            .iter()
+            .fold(Req::EMPTY, |m, (_, r)| m.or(*r))
+    }
+
+    /// The most a solve planned up to `r_top` can hold: the staircase never escapes from r_top.
+    pub fn total(&self, r_top: usize) -> Req {
+        self.peak(r_top, r_top, false)
+    }
+
+    /// The phase that holds the most in [`Self::total`] (the first of equals).
+    pub fn peak_phase(&self, r_top: usize) -> Phase {
+        let phases = self.phases(r_top, r_top, false);
+        let mut best = phases[0];
+        for p in phases {
+            if p.1.bytes() > best.1.bytes() {
+                best = p;
+            }
+        }
+        best.0
+    }
+
+    /// The largest r_top in [r0, r_max] whose total fits `avail` (both buffers) and `limit_bytes`.
+    pub fn fit(&self, r_max: usize, avail: Req, limit_bytes: usize) -> Option<usize> {
+        (self.r0..=r_max).rev().find(|&r| {
+            let t = self.total(r);
+            t.f64s <= avail.f64s && t.idx <= avail.idx && t.bytes() <= limit_bytes
+        })
+    }
+}

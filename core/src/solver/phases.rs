@@ -1,0 +1,322 @@
+//! The solve's phases, each in its own arena scope (see [`super::memory`]): what a phase does not
+//! need is not held while it runs. No trust-region scratch while the certificate factor exists,
+//! no preconditioner factor while certifying.
+
+use super::bounds::Certificate;
+use super::{Preconditioner, SolveError};
+use crate::certificate::{min_eigenpair, test_shift, EigScratch, ShiftTest};
+use crate::graph::Edge;
+use crate::matrices::{Analysis, DataMatrices, Factor};
+use crate::problem::{factor_preconditioner, Clock, Problem, SeSync};
+use crate::rounding::round_solution;
+use crate::staircase::{escape_saddle, evaluate, usable_curvature, Escape, Levels, StairOptions};
+use crate::stiefel::Shape;
+use crate::translations::recover_translations;
+use crate::trust_region::{rtr, Counters, OptError, RtrOptions, RtrResult, RtrScratch, WorkLimits};
+use crate::workspace::Arena;
+
+/// Everything the phases share: the persistent part of the solve and the free arena.
+pub(super) struct Phases<'s, 'a, 'g> {
+    /// Free memory, for the phases' scopes.
+    pub arena: &'s mut Arena<'a>,
+    /// Q~ products and translation recovery.
+    pub dm: &'s mut DataMatrices<'a, 'g>,
+    /// Analysis of L(G~rho) (preconditioner, chordal initialization).
+    pub rot: Analysis<'a>,
+    /// Analysis of the certificate matrix.
+    pub cert: Analysis<'a>,
+    /// Lambda blocks at the last evaluated point (n d^2).
+    pub lambda: &'s mut [f64],
+    /// The Jacobi diagonal (n).
+    pub jacobi: &'s [f64],
+    /// Which preconditioner.
+    pub kind: Preconditioner,
+    /// The Cholesky preconditioner's regularization.
+    pub shift: f64,
+    /// The caller's clock and the wall-time budget's end on it.
+    pub clock: &'s mut dyn Clock,
+    pub deadline_us: u64,
+    /// Hard limits.
+    pub limits: WorkLimits,
+    /// LOBPCG block size.
+    pub eig_block: usize,
+    /// Microseconds in the trust region and in verification (certificate, eigen-solver).
+    pub optimize_us: u64,
+    pub verify_us: u64,
+}
+
+impl<'a, 'g> Phases<'_, 'a, 'g> {
+    fn edges(&self) -> &'g [Edge] {
+        self.dm.edges
+    }
+
+    /// F(Y) and Lambda at `y` (Y Q~ in a scope).
+    pub fn evaluate(
+        &mut self,
+        y: &[f64],
+        shape: Shape,
+        counters: &mut Counters,
+    ) -> Result<f64, SolveError> {
+        let Phases {
+            arena,
+            dm,
+            lambda,
+            jacobi,
+            kind,
+            clock,
+            deadline_us,
+            ..
+        } = self;
+        in_scope!(arena, |s| {
+            let yq = s.f64s(shape.len())?;
+            let mut problem = SeSync {
+                dm,
+                precond: None,
+                kind: *kind,
+                jacobi,
+                clock: &mut **clock,
+                deadline_us: *deadline_us,
+            };
+            Ok(evaluate(&mut problem, y, shape, yq, lambda, counters)?)
+        })
+    }
+
+    /// Round Y to rotations (Algorithm 2), recover their translations (20), and evaluate the
+    /// rounded cost F(Q~ R^T R); `write` receives rotations (d x dn) and translations (n x d).
+    /// Returns (numerical rank of Y, cost).
+    pub fn round(
+        &mut self,
+        y: &[f64],
+        shape: Shape,
+        write: &mut dyn FnMut(&[f64], &[f64]),
+    ) -> Result<(usize, f64), SolveError> {
+        let (d, n) = (shape.d, shape.n);
+        let Phases {
+            arena,
+            dm,
+            jacobi,
+            kind,
+            clock,
+            deadline_us,
+            ..
+        } = self;
+        in_scope!(arena, |s| {
+            let rot = s.f64s(n * d * d)?;
+            let trans = s.f64s(n * d)?;
+            let rank_d = Shape { r: d, d, n };
+            let buf = s.f64s(rank_d.len())?;
+            let spectrum =
+                round_solution(&y[..shape.len()], shape, rot).map_err(OptError::Dense)?;
+            recover_translations(dm, rot, trans)?;
+            let mut problem = SeSync {
+                dm,
+                precond: None,
+                kind: *kind,
+                jacobi,
+                clock: &mut **clock,
+                deadline_us: *deadline_us,
+            };
+            // The rounded rotations as a rank-d point.
+            let cost = problem.cost(&rot[..rank_d.len()], rank_d, buf)?;
+            write(rot, trans);
+            Ok((spectrum.rank(1e-6), cost))
+        })
+    }
+
+    /// Run `f` with a certificate factor (and Lambda) in a scope.
+    pub fn with_certificate<T>(
+        &mut self,
+        f: impl FnOnce(&mut Certificate<'_, '_>) -> Result<T, SolveError>,
+    ) -> Result<T, SolveError> {
+        let n = self.dm.n;
+        let t0 = self.clock.micros();
+        let Phases {
+            arena,
+            cert,
+            lambda,
+            ..
+        } = self;
+        let out = in_scope!(arena, |s| {
+            let mut factor = cert.factor(1, n, &mut s)?;
+            f(&mut Certificate {
+                factor: &mut factor,
+                lambda,
+            })
+        });
+        self.verify_us += self.clock.micros().saturating_sub(t0);
+        out
+    }
+}
+
+impl Levels for Phases<'_, '_, '_> {
+    type Error = SolveError;
+
+    fn optimize(
+        &mut self,
+        y: &mut [f64],
+        shape: Shape,
+        opts: &RtrOptions,
+        counters: &mut Counters,
+    ) -> Result<RtrResult, SolveError> {
+        let t0 = self.clock.micros();
+        let edges = self.edges();
+        let Phases {
+            arena,
+            dm,
+            rot,
+            lambda,
+            jacobi,
+            kind,
+            shift,
+            clock,
+            deadline_us,
+            limits,
+            ..
+        } = self;
+        let (d, n) = (shape.d, shape.n);
+        let res = in_scope!(arena, |s| {
+            let mut pre = precond_factor(*kind, rot, d, n, edges, *shift, shape.r, &mut s)?;
+            let mut scratch = RtrScratch::with_lambda(shape.r, d, n, lambda, &mut s)?;
+            let mut problem = SeSync {
+                dm,
+                precond: pre.as_mut(),
+                kind: *kind,
+                jacobi,
+                clock: &mut **clock,
+                deadline_us: *deadline_us,
+            };
+            Ok(rtr(
+                &mut problem,
+                y,
+                shape,
+                opts,
+                *limits,
+                counters,
+                &mut scratch,
+            )?)
+        });
+        self.optimize_us += self.clock.micros().saturating_sub(t0);
+        res
+    }
+
+    fn verify(
+        &mut self,
+        y: &[f64],
+        shape: Shape,
+        eta: f64,
+        counters: &mut Counters,
+    ) -> Result<(f64, bool), SolveError> {
+        let t0 = self.clock.micros();
+        let f = self.evaluate(y, shape, counters)?;
+        let (d, n, edges) = (shape.d, shape.n, self.edges());
+        self.verify_us += self.clock.micros().saturating_sub(t0);
+        let proven = self.with_certificate(|c| {
+            let r = test_shift(c.factor, d, n, edges, c.lambda, eta, None)?;
+            Ok(matches!(r, ShiftTest::Proven { .. }))
+        })?;
+        Ok((f, proven))
+    }
+
+    fn escape(
+        &mut self,
+        y: &mut [f64],
+        shape: Shape,
+        f0: f64,
+        opts: &StairOptions,
+        eig_budget: u64,
+        counters: &mut Counters,
+    ) -> Result<Escape, SolveError> {
+        let t0 = self.clock.micros();
+        let edges = self.edges();
+        let Phases {
+            arena,
+            dm,
+            rot,
+            lambda,
+            jacobi,
+            kind,
+            shift,
+            clock,
+            deadline_us,
+            eig_block,
+            ..
+        } = self;
+        let (r, d, n) = (shape.r, shape.d, shape.n);
+        let out = in_scope!(arena, |s| {
+            let mut pre = precond_factor(*kind, rot, d, n, edges, *shift, 1, &mut s)?;
+            let mut eig = EigScratch::new(d, n, *eig_block, &mut s)?;
+            let up = Shape { r: r + 1, d, n }.len();
+            let y2 = s.f64s(up)?;
+            let dir = s.f64s(up)?;
+            let mut problem = SeSync {
+                dm,
+                precond: pre.as_mut(),
+                kind: *kind,
+                jacobi,
+                clock: &mut **clock,
+                deadline_us: *deadline_us,
+            };
+            let res = min_eigenpair(
+                &mut problem,
+                lambda,
+                d,
+                n,
+                eig_budget,
+                opts.eig_tol,
+                opts.seed ^ r as u64,
+                counters,
+                &mut eig,
+            )?;
+            if !usable_curvature(res.theta, opts.eta) {
+                return Ok(Escape::Failed {
+                    theta: Some(res.theta),
+                });
+            }
+            let lifted = escape_saddle(
+                &mut problem,
+                y,
+                shape,
+                f0,
+                res.theta,
+                eig.vector(),
+                opts.rtr.grad_tol,
+                y2,
+                dir,
+                counters,
+            )?;
+            Ok(if lifted {
+                Escape::Lifted { theta: res.theta }
+            } else {
+                Escape::Failed {
+                    theta: Some(res.theta),
+                }
+            })
+        });
+        self.verify_us += self.clock.micros().saturating_sub(t0);
+        out
+    }
+
+    fn out_of_time(&mut self) -> bool {
+        self.deadline_us != u64::MAX && self.clock.micros() >= self.deadline_us
+    }
+}
+
+/// The preconditioner factor for `r` right-hand sides, filled and factored (Cholesky only).
+#[allow(clippy::too_many_arguments)]
+fn precond_factor<'b>(
+    kind: Preconditioner,
+    rot: &Analysis<'b>,
+    d: usize,
+    n: usize,
+    edges: &[Edge],
+    shift: f64,
+    r: usize,
+    arena: &mut Arena<'b>,
+) -> Result<Option<Factor<'b>>, SolveError> {
+    if kind != Preconditioner::RegularizedCholesky {
+        return Ok(None);
+    }
+    let mut f = rot.factor(r, n, arena)?;
+    factor_preconditioner(d, n, edges, shift, &mut f)?;
+    Ok(Some(f))
+}
