@@ -3,8 +3,36 @@
 //! [`read_graph`] makes two passes over the bytes: the first counts edge lines, distinct vertex ids
 //! and the longest line so every buffer is allocated at its exact size; the second runs the core's
 //! streaming reader ([`sesync_core::g2o::read_g2o`]) into those buffers.
+//!
+//! Solve a bundled fixture, then read its certificate:
+//!
+//! ```
+//! use sesync_core::solver::{Options, Status};
+//! use sesync_std::solve::solve_graph;
+//! use sesync_std::{read_graph, ReadOptions};
+//!
+//! let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../fixtures/grid2d_s8.g2o");
+//! let loaded = read_graph(path, &ReadOptions::default())?;
+//! let graph = loaded.graph();
+//! let solution = solve_graph(&graph, &Options::default()).expect("a connected graph solves");
+//!
+//! let report = &solution.report;
+//! // Proven: lambda_min(S) >= -proven_eta, hence cost >= optimum >= lower_bound, and the gap is
+//! // within the tolerance.
+//! assert_eq!(report.status, Status::GloballyOptimal);
+//! assert!(report.certified && report.sdp_certified);
+//! assert!(report.lower_bound <= report.cost);
+//! assert!(report.relative_gap <= Options::default().gap_tol);
+//! assert_eq!(solution.poses.len(), graph.n());
+//! println!("{} <= optimum <= {}", report.lower_bound, report.cost);
+//! # Ok::<(), sesync_std::LoadError>(())
+//! ```
 
+pub mod export;
+pub mod plot;
+pub mod progress;
 pub mod solve;
+pub mod trajectory;
 
 use std::collections::HashSet;
 use std::fmt;

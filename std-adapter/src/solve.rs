@@ -50,17 +50,26 @@ pub struct HostSolution {
     pub solve_s: f64,
 }
 
-/// Plan, allocate exactly, solve.
-pub fn solve_graph(graph: &Graph<'_>, opts: &Options) -> Result<HostSolution, SolveError> {
-    let t0 = Instant::now();
+/// The plan of a solve of `graph` with `opts` (exact workspace), from a scratch arena of its own.
+pub fn plan_graph(graph: &Graph<'_>, opts: &Options) -> Result<Plan, SolveError> {
+    plan_with_edges(graph, opts).map(|(plan, _)| plan)
+}
+
+/// The plan, and the edge scratch it was computed with (the solve reuses it).
+fn plan_with_edges(graph: &Graph<'_>, opts: &Options) -> Result<(Plan, Vec<Edge>), SolveError> {
     let scratch_req = Plan::scratch_req(graph.d(), graph.n(), graph.m());
     let mut sf = vec![0.0f64; scratch_req.f64s];
     let mut si = vec![0u32; scratch_req.idx];
     let mut scratch = Arena::new(&mut sf, &mut si);
     let mut edge_scratch: Vec<Edge> = graph.edges().to_vec();
     let plan = Plan::compute(graph, opts, &mut scratch, &mut edge_scratch)?;
-    drop(sf);
-    drop(si);
+    Ok((plan, edge_scratch))
+}
+
+/// Plan, allocate exactly, solve.
+pub fn solve_graph(graph: &Graph<'_>, opts: &Options) -> Result<HostSolution, SolveError> {
+    let t0 = Instant::now();
+    let (plan, mut edge_scratch) = plan_with_edges(graph, opts)?;
     let plan_s = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
     let mut f = vec![0.0f64; plan.total.f64s];
@@ -93,6 +102,18 @@ pub fn solve_graph(graph: &Graph<'_>, opts: &Options) -> Result<HostSolution, So
 
 fn empty_report() -> Report {
     Report::BLANK
+}
+
+/// A status in words, for people.
+pub fn status_words(s: Status) -> &'static str {
+    match s {
+        Status::GloballyOptimal => "globally optimal (certified within the gap tolerance)",
+        Status::RelaxationNotExact => "not certified: the relaxation is not exact here",
+        Status::GapAboveTolerance => "not certified: the provable gap is above the tolerance",
+        Status::MaxRankReached => "not certified: the staircase reached its largest rank",
+        Status::BudgetExhausted => "not certified: a work budget ran out",
+        Status::EigenSolverFailed => "not certified: the eigen-solver did not converge",
+    }
 }
 
 /// Snake-case name of a status.
@@ -168,6 +189,59 @@ pub fn report_json(graph: &Graph<'_>, sol: &HostSolution, read_s: f64) -> Value 
             "lower_bound": num(c.lower_bound),
         })).collect::<Vec<_>>(),
     })
+}
+
+/// The human summary `sesync solve` prints: `report` is [`report_json`]'s object.
+pub fn summary_text(name: &str, sol: &HostSolution, report: &Value) -> String {
+    let r = &sol.report;
+    let t = &report["timings"];
+    let secs = |x: Option<f64>| {
+        let x = x.unwrap_or(0.0);
+        if x < 1.0 {
+            format!("{:.1} ms", 1e3 * x)
+        } else {
+            format!("{x:.2} s")
+        }
+    };
+    let phase = |k: &str| secs(t[k].as_f64());
+    let plural = |k: usize, one: &str| format!("{k} {one}{}", if k == 1 { "" } else { "s" });
+    format!(
+        "{name}: {}D, {} poses, {} edges, {}\n\
+         status:       {} [{}]\n\
+         cost:         {:.10}\n\
+         lower bound:  {:.10} (rigorous: {:.10})\n\
+         gap:          {:.3e} ({:.2e} relative)\n\
+         rank:         {} (solution rank {})\n\
+         iterations:   {}, {} trust-region ({} CG), {} eigen-solver\n\
+         time:         {} (read {}, plan {}, init {}, optimize {}, verify {}, round {})\n\
+         workspace:    {} bytes (plan), {} used\n",
+        sol.plan.d,
+        sol.plan.n,
+        sol.plan.m,
+        plural(sol.plan.components, "component"),
+        status_words(r.status),
+        status_name(r.status),
+        r.cost,
+        r.lower_bound,
+        r.rigorous_lower_bound,
+        r.gap,
+        r.relative_gap,
+        r.rank,
+        r.solution_rank,
+        plural(r.counters.staircase_levels as usize, "staircase level"),
+        r.counters.rtr_iterations,
+        r.counters.cg_iterations,
+        r.counters.eig_iterations,
+        secs(report["time_s"].as_f64()),
+        phase("read"),
+        phase("plan"),
+        phase("init"),
+        phase("optimize"),
+        phase("verify"),
+        phase("round"),
+        sol.plan.bytes(),
+        sol.high_water.bytes(),
+    )
 }
 
 /// One-line description of a solve error for the command line.

@@ -8,7 +8,11 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 use sesync_core::graph::connected_components;
-use sesync_std::{read_graph, ReadOptions};
+use sesync_core::solver::Options;
+use sesync_std::plot::{Plane, PlotInput};
+use sesync_std::progress::{Mode, Progress, ProgressEvent};
+use sesync_std::solve::{describe_solve_error, report_json, solve_graph, HostSolution};
+use sesync_std::{read_graph, LoadedGraph, ReadOptions};
 
 /// Exit status for bad input or a failed operation (clap also uses 2 for usage errors).
 const EXIT_FAILURE: u8 = 2;
@@ -28,22 +32,16 @@ enum Command {
     Info(InfoArgs),
     /// Solve a pose graph with SE-Sync and report the certificate.
     Solve(SolveArgs),
+    /// Solve, then write the data matrices and the certificate as Matrix Market files.
+    Export(ExportArgs),
     /// Generate a synthetic graph.
     #[command(subcommand)]
     Gen(GenCommand),
 }
 
-/// Options of `sesync solve`.
+/// How a graph is read and solved (shared by `solve` and `export`).
 #[derive(Args, Debug)]
-struct SolveArgs {
-    /// The g2o file.
-    file: PathBuf,
-    /// Write the estimate (VERTEX lines with the original ids) to this g2o file.
-    #[arg(short = 'o', long = "output")]
-    output: Option<PathBuf>,
-    /// Print one JSON object instead of text.
-    #[arg(long)]
-    json: bool,
+struct SolverArgs {
     /// Skip lines with unknown tags instead of failing.
     #[arg(long)]
     skip_unknown: bool,
@@ -71,6 +69,86 @@ struct SolveArgs {
     /// LOBPCG block size for the saddle-escape eigen-solver (1 to 5).
     #[arg(long, default_value_t = 1)]
     eig_block: usize,
+}
+
+impl SolverArgs {
+    fn read_options(&self) -> ReadOptions {
+        ReadOptions {
+            skip_unknown: self.skip_unknown,
+        }
+    }
+
+    fn options(&self) -> Options {
+        let mut opts = Options {
+            r0: self.r0,
+            r_max: self.r_max,
+            eta: self.eta,
+            gap_tol: self.gap_tol,
+            eig_block_size: self.eig_block,
+            ..Default::default()
+        };
+        if let Some(seed) = self.random_init {
+            opts.init = sesync_core::solver::Initialization::Random(seed);
+        }
+        if let Some(k) = self.max_iterations {
+            opts.limits.rtr_iterations = k;
+        }
+        if let Some(k) = self.max_hvps {
+            opts.limits.hvps = k;
+        }
+        opts
+    }
+}
+
+/// Options of `sesync solve`.
+#[derive(Args, Debug)]
+struct SolveArgs {
+    /// The g2o file.
+    file: PathBuf,
+    /// Write the estimate as g2o: VERTEX lines with the original ids, then the input edges.
+    #[arg(short = 'o', long = "output")]
+    output: Option<PathBuf>,
+    /// Write the estimate as a TUM trajectory (`id tx ty tz qx qy qz qw`, for evo).
+    #[arg(long, value_name = "OUT.txt")]
+    tum: Option<PathBuf>,
+    /// Draw the estimate as SVG.
+    #[arg(long, value_name = "OUT.svg")]
+    plot: Option<PathBuf>,
+    /// The plane the plot shows.
+    #[arg(long, value_enum, default_value_t = Plane::Xy)]
+    plane: Plane,
+    /// Draw these poses faded behind the estimate in the plot.
+    #[arg(long, value_enum)]
+    background: Option<Background>,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
+    /// No summary and no progress (errors still go to stderr; --json still prints).
+    #[arg(short = 'q', long)]
+    quiet: bool,
+    #[command(flatten)]
+    solver: SolverArgs,
+}
+
+/// What `--background` draws.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum Background {
+    /// The file's VERTEX lines.
+    Initial,
+    /// The chordal initialization with its optimal translations.
+    Chordal,
+}
+
+/// Options of `sesync export`.
+#[derive(Args, Debug)]
+struct ExportArgs {
+    /// The g2o file (one connected graph).
+    file: PathBuf,
+    /// Directory for the .mtx files (created if missing).
+    #[arg(long, value_name = "DIR")]
+    matrices: PathBuf,
+    #[command(flatten)]
+    solver: SolverArgs,
 }
 
 /// `sesync gen` generators.
@@ -124,6 +202,7 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Command::Info(args) => info(args),
         Command::Solve(args) => solve(args),
+        Command::Export(args) => export(args),
         Command::Gen(GenCommand::Cube(args)) => gen_cube(args),
     };
     match result {
@@ -159,6 +238,14 @@ fn info(args: &InfoArgs) -> Result<String, String> {
         .map_err(|e| format!("{}: {e}", args.file.display()))?;
     let ((kappa_min, kappa_max), (tau_min, tau_max)) = g.weight_ranges();
     let s = loaded.summary();
+    // The arena a solve needs, one column per option set (firmware defaults go here too).
+    let columns: [(&str, Options); 1] = [("host_defaults", Options::default())];
+    let mut plans = Vec::new();
+    for (label, opts) in &columns {
+        let plan = sesync_std::solve::plan_graph(&g, opts)
+            .map_err(|e| format!("{}: {}", args.file.display(), describe_solve_error(&e)))?;
+        plans.push((*label, plan.bytes(), opts.r_max));
+    }
     if args.json {
         let v = serde_json::json!({
             "file": args.file.display().to_string(),
@@ -176,9 +263,22 @@ fn info(args: &InfoArgs) -> Result<String, String> {
             "vertex_lines": s.vertices,
             "lines": s.lines,
             "initial_guess": loaded.has_initial_guess(),
+            "plan_bytes": plans
+                .iter()
+                .map(|(label, bytes, _)| (label.to_string(), serde_json::json!(bytes)))
+                .collect::<serde_json::Map<_, _>>(),
         });
         Ok(format!("{v}\n"))
     } else {
+        let plan_lines: String = plans
+            .iter()
+            .map(|(label, bytes, r_max)| {
+                format!(
+                    "workspace plan: {bytes} bytes ({}, r_max {r_max})\n",
+                    label.replace('_', " ")
+                )
+            })
+            .collect();
         Ok(format!(
             "file: {}\n\
              dimension: {}\n\
@@ -188,7 +288,8 @@ fn info(args: &InfoArgs) -> Result<String, String> {
              kappa: {} .. {}\n\
              tau: {} .. {}\n\
              initial guess: {}\n\
-             lines: {} ({} vertex, {} blank, {} comment, {} skipped unknown)\n",
+             lines: {} ({} vertex, {} blank, {} comment, {} skipped unknown)\n\
+             {}",
             args.file.display(),
             g.d(),
             g.n(),
@@ -208,83 +309,122 @@ fn info(args: &InfoArgs) -> Result<String, String> {
             s.blank,
             s.comments,
             s.skipped,
+            plan_lines,
         ))
     }
 }
 
-/// `sesync solve`: solve, optionally write the estimate, report as text or JSON.
-fn solve(args: &SolveArgs) -> Result<String, String> {
+/// Read and solve `file`, reporting phases to `progress`; also returns the seconds spent reading.
+fn read_and_solve(
+    file: &std::path::Path,
+    args: &SolverArgs,
+    progress: &mut Progress,
+) -> Result<(LoadedGraph, HostSolution, f64), String> {
     let t0 = std::time::Instant::now();
-    let ropts = ReadOptions {
-        skip_unknown: args.skip_unknown,
-    };
-    let loaded = read_graph(&args.file, &ropts).map_err(|e| e.to_string())?;
-    let g = loaded.graph();
+    progress.event(ProgressEvent::Phase("reading"));
+    let loaded = read_graph(file, &args.read_options()).map_err(|e| e.to_string())?;
     let read_s = t0.elapsed().as_secs_f64();
-    let mut opts = sesync_core::solver::Options {
-        r0: args.r0,
-        r_max: args.r_max,
-        eta: args.eta,
-        gap_tol: args.gap_tol,
-        eig_block_size: args.eig_block,
-        ..Default::default()
-    };
-    if let Some(seed) = args.random_init {
-        opts.init = sesync_core::solver::Initialization::Random(seed);
-    }
-    if let Some(k) = args.max_iterations {
-        opts.limits.rtr_iterations = k;
-    }
-    if let Some(k) = args.max_hvps {
-        opts.limits.hvps = k;
-    }
-    let name = args.file.display();
-    let sol = sesync_std::solve::solve_graph(&g, &opts)
-        .map_err(|e| format!("{name}: {}", sesync_std::solve::describe_solve_error(&e)))?;
+    let g = loaded.graph();
+    progress.event(ProgressEvent::Phase(
+        "planning and solving (staircase, verification)",
+    ));
+    let sol = solve_graph(&g, &args.options())
+        .map_err(|e| format!("{}: {}", file.display(), describe_solve_error(&e)))?;
+    Ok((loaded, sol, read_s))
+}
+
+/// `sesync solve`: solve, write the requested outputs, report as text or JSON.
+fn solve(args: &SolveArgs) -> Result<String, String> {
+    let mut progress = Progress::new(Mode::from_env(args.quiet));
+    let (loaded, sol, read_s) = read_and_solve(&args.file, &args.solver, &mut progress)?;
+    let g = loaded.graph();
+    let name = args.file.display().to_string();
+    let json = report_json(&g, &sol, read_s);
+    progress.event(ProgressEvent::Phase("writing"));
+    let cannot = |p: &PathBuf, e: &dyn std::fmt::Display| format!("{}: {e}", p.display());
     if let Some(out) = &args.output {
-        sesync_std::write_g2o(out, &g, Some(&sol.poses), false)
-            .map_err(|e| format!("{}: {e}", out.display()))?;
+        sesync_std::write_g2o(out, &g, Some(&sol.poses), true).map_err(|e| e.to_string())?;
     }
-    let json = sesync_std::solve::report_json(&g, &sol, read_s);
+    if let Some(out) = &args.tum {
+        std::fs::File::create(out)
+            .and_then(|f| {
+                sesync_std::trajectory::write_tum(std::io::BufWriter::new(f), &g, &sol.poses)
+            })
+            .map_err(|e| cannot(out, &e))?;
+    }
+    if let Some(out) = &args.plot {
+        let behind = match args.background {
+            None => None,
+            Some(Background::Chordal) => Some((
+                sesync_std::export::chordal_poses(&g, &sol.plan).map_err(|e| cannot(out, &e))?,
+                "chordal initialization",
+            )),
+            Some(Background::Initial) => Some((
+                initial_guess(&loaded).ok_or_else(|| {
+                    format!("{name}: --background initial: the file has no VERTEX lines")
+                })?,
+                "initial guess",
+            )),
+        };
+        let r = &sol.report;
+        let title = format!(
+            "{}: {}, gap {:.1e}",
+            args.file.file_name().unwrap_or_default().to_string_lossy(),
+            sesync_std::solve::status_name(r.status).replace('_', " "),
+            r.relative_gap
+        );
+        let input = PlotInput {
+            graph: &g,
+            poses: &sol.poses,
+            background: behind.as_ref().map(|(p, n)| (p.as_slice(), *n)),
+            plane: args.plane,
+            title: &title,
+        };
+        sesync_std::plot::write_svg(out, &input)?;
+    }
+    progress.finish();
     if args.json {
-        return Ok(format!("{json}\n"));
+        Ok(format!("{json}\n"))
+    } else if args.quiet {
+        Ok(String::new())
+    } else {
+        Ok(sesync_std::solve::summary_text(&name, &sol, &json))
     }
-    let r = &sol.report;
-    Ok(format!(
-        "{name}: d={} poses={} edges={} components={}\n\
-         status:        {}\n\
-         certified:     {} (sdp_certified: {})\n\
-         cost:          {:.10}\n\
-         sdp value:     {:.10}\n\
-         lower bound:   {:.10}\n\
-         suboptimality: {:.3e} (relative), proven lambda_min(S) >= -{:.3e} (rounding floor {:.1e})\n\
-         rank:          {} (solution rank {})\n\
-         work:          {} levels, {} RTR iterations, {} HVPs, {} eigen-solver iterations\n\
-         workspace:     {} bytes (plan), {} bytes used\n\
-         time:          {:.3} s\n",
-        g.d(),
-        g.n(),
-        g.m(),
-        sol.plan.components,
-        sesync_std::solve::status_name(r.status),
-        r.certified,
-        r.sdp_certified,
-        r.cost,
-        r.sdp_value,
-        r.lower_bound,
-        r.relative_gap,
-        r.proven_eta,
-        r.rounding_floor,
-        r.rank,
-        r.solution_rank,
-        r.counters.staircase_levels,
-        r.counters.rtr_iterations,
-        r.counters.hvps,
-        r.counters.eig_iterations,
-        sol.plan.bytes(),
-        sol.high_water.bytes(),
-        json["time_s"].as_f64().unwrap_or(0.0),
-    ))
+}
+
+/// The file's initial guess, dense order (poses without a VERTEX line at the identity).
+fn initial_guess(loaded: &LoadedGraph) -> Option<Vec<sesync_core::Pose>> {
+    let g = loaded.graph();
+    loaded.has_initial_guess().then(|| {
+        (0..g.n())
+            .map(|k| {
+                g.initial_pose(k)
+                    .unwrap_or_else(|| sesync_core::Pose::identity(g.d()))
+            })
+            .collect()
+    })
+}
+
+/// `sesync export`: solve, then write the matrices.
+fn export(args: &ExportArgs) -> Result<String, String> {
+    let mut progress = Progress::new(Mode::from_env(false));
+    let (loaded, sol, _) = read_and_solve(&args.file, &args.solver, &mut progress)?;
+    progress.event(ProgressEvent::Phase("writing matrices"));
+    let written =
+        sesync_std::export::export_matrices(&args.matrices, &loaded.graph(), &sol.plan, &sol.poses)
+            .map_err(|e| format!("{}: {e}", args.file.display()))?;
+    progress.finish();
+    let mut text = String::new();
+    for w in written {
+        text += &format!(
+            "{}: {} x {}, {} entries\n",
+            w.path.display(),
+            w.rows,
+            w.cols,
+            w.entries
+        );
+    }
+    Ok(text)
 }
 
 /// `sesync gen cube`: write a cube (or 2D grid) as g2o.
