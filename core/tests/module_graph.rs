@@ -79,8 +79,7 @@ fn crate_refs(code: &str) -> BTreeSet<String> {
         if let Some(group) = rest_trim.strip_prefix('{') {
             // Top-level names of the group: the identifiers at brace depth 0.
             let (mut depth, mut at_name) = (0usize, true);
-            let mut chars = group.char_indices();
-            while let Some((p, c)) = chars.next() {
+            for (p, c) in group.char_indices() {
                 match c {
                     '{' => depth += 1,
                     '}' if depth == 0 => break,
