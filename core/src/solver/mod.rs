@@ -120,33 +120,7 @@ fn solve_connected_into(
         verify_us: phases.verify_us,
         round_us,
     };
-    let sdp_certified = verified && est.bound.lower_bound.is_finite();
-    let gap = est.cost - est.bound.lower_bound;
-    let certified = sdp_certified && gap <= est.allowed;
-    Ok(Report {
-        status: Status::of(
-            certified,
-            stair.end,
-            (est.cost - est.sdp_value) > est.allowed,
-        ),
-        sdp_certified,
-        certified,
-        cost: est.cost,
-        sdp_value: est.sdp_value,
-        lower_bound: est.bound.lower_bound,
-        proven_eta: est.bound.proven_eta,
-        rounding_floor: est.bound.floor,
-        rigorous_lower_bound: est.bound.rigorous_lower_bound,
-        polish_rounds: est.polish,
-        gap,
-        relative_gap: gap / libm::fabs(est.cost).max(1e-300),
-        rank: stair.r,
-        max_rank: p.r_top,
-        solution_rank: est.solution_rank,
-        counters,
-        factors,
-        timings,
-    })
+    Ok(est.report(&stair, p.r_top, counters, factors, timings))
 }
 
 /// `poses` must hold every slot the estimate is written to.

@@ -3,8 +3,9 @@
 
 use super::bounds::{best_bound, Bound};
 use super::phases::Phases;
-use super::{Options, SolveError};
-use crate::staircase::Levels;
+use super::{Options, Report, SolveError, Status, Timings};
+use crate::matrices::FactorSizes;
+use crate::staircase::{Levels, StairEnd, StairResult};
 use crate::stiefel::Shape;
 use crate::trust_region::Counters;
 
@@ -23,6 +24,48 @@ pub(super) struct Estimate {
     pub solution_rank: usize,
     /// Polishing rounds run.
     pub polish: usize,
+}
+
+impl Estimate {
+    /// The report of this estimate after `stair`: what was proven, and the work that proved it.
+    #[inline(always)]
+    pub fn report(
+        &self,
+        stair: &StairResult,
+        max_rank: usize,
+        counters: Counters,
+        factors: [FactorSizes; 3],
+        timings: Timings,
+    ) -> Report {
+        let verified = stair.end == StairEnd::Verified;
+        let sdp_certified = verified && self.bound.lower_bound.is_finite();
+        let gap = self.cost - self.bound.lower_bound;
+        let certified = sdp_certified && gap <= self.allowed;
+        Report {
+            status: Status::of(
+                certified,
+                stair.end,
+                (self.cost - self.sdp_value) > self.allowed,
+            ),
+            sdp_certified,
+            certified,
+            cost: self.cost,
+            sdp_value: self.sdp_value,
+            lower_bound: self.bound.lower_bound,
+            proven_eta: self.bound.proven_eta,
+            rounding_floor: self.bound.floor,
+            rigorous_lower_bound: self.bound.rigorous_lower_bound,
+            polish_rounds: self.polish,
+            gap,
+            relative_gap: gap / libm::fabs(self.cost).max(1e-300),
+            rank: stair.r,
+            max_rank,
+            solution_rank: self.solution_rank,
+            counters,
+            factors,
+            timings,
+        }
+    }
 }
 
 /// Verify, round and recover translations at the staircase's final point `y` (rank `shape.r`),
