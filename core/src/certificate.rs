@@ -246,6 +246,10 @@ fn s_product_in<Pr: Problem>(
 /// scratch, preconditioned with the problem's preconditioner, from a seeded random start. Only the
 /// smallest Ritz pair is wanted (the saddle-escape direction); the others accelerate it.
 /// `max_iterations` is a hard limit.
+///
+/// Long (about 160 lines) because the algorithm is: one LOBPCG iteration (residuals, their
+/// preconditioning and orthonormalization, Rayleigh-Ritz on [X, W, P], the update of X and P) is
+/// one pass over shared block scratch; split into steps it would pass that scratch around whole.
 #[allow(clippy::too_many_arguments)]
 pub fn min_eigenpair<Pr: Problem>(
     problem: &mut Pr,

@@ -24,6 +24,9 @@ pub enum DenseError {
 
 /// Eigen-decomposition of the symmetric k x k matrix `a` (column-major, first k*k entries, only
 /// read). Eigenvalues in decreasing order go to `w[..k]`, eigenvectors to the columns of `v`.
+///
+/// About 100 lines because the algorithm is: cyclic Jacobi sweeps with Rutishauser's rotations on
+/// one local copy, then the eigenpairs sorted.
 pub fn sym_eig(
     a: &[f64],
     k: usize,

@@ -379,6 +379,9 @@ struct TcgVecs<'s> {
 }
 
 /// Run the trust region from `y` (of `shape`, updated in place) until a stopping rule fires.
+///
+/// About 100 lines because the algorithm is: the outer loop of Absil et al.'s RTR with its seven
+/// stopping rules, the acceptance test and the radius update, around one `tcg` call.
 pub fn rtr<P: Problem>(
     problem: &mut P,
     y: &mut [f64],
