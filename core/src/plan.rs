@@ -9,7 +9,7 @@
 use crate::error::{Buffer, GraphError};
 use crate::graph::{connected_components, extract_component, Edge, Graph};
 use crate::matrices::{kind_dim, pattern_bound, pattern_req, Analysis, FactorSizes, Kind};
-use crate::solver::{Footprint, Options, Phase, SolveError};
+use crate::solver::{Footprint, Options, Phase, Report, SolveError, Status};
 use crate::sparse::SymbolicCholesky;
 use crate::workspace::{Arena, OutOfMemory, Req};
 
@@ -60,6 +60,16 @@ impl Plan {
     /// Total bytes of workspace (f64 and index parts).
     pub fn bytes(&self) -> usize {
         self.total.bytes()
+    }
+
+    /// The high-water mark a solve of a connected graph reaches, from its report: the plan's peak
+    /// for the rank it ended at (`None` for a disconnected graph, whose components each have one).
+    pub fn expected_high_water(&self, report: &Report) -> Option<Req> {
+        (self.components == 1).then(|| {
+            let escaped = report.status == Status::EigenSolverFailed;
+            self.bookkeeping
+                .and(self.footprint.peak(report.max_rank, report.rank, escaped))
+        })
     }
 
     /// The largest rank whose plan fits `avail` (both buffers) and `limit_bytes`, if r0's does.

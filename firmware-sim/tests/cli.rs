@@ -100,14 +100,12 @@ fn bundled_fixtures_pass_with_their_budgets() {
             (Some(0), Some(0), Some(0)),
             "{name}"
         );
-        // The plan bounds the high-water mark and is within 10% of it.
+        // The plan (staircase up to r_max) bounds the high-water mark; plan_exact (checked below)
+        // says it equals the plan's peak for the rank reached.
         let m = &g["memory"];
         let plan = m["plan"]["bytes"].as_u64().unwrap();
         let hw = m["arena_high_water"]["bytes"].as_u64().unwrap();
-        assert!(
-            hw <= plan && plan as f64 <= 1.1 * hw as f64,
-            "{name}: {plan} vs {hw}"
-        );
+        assert!(hw <= plan, "{name}: {plan} vs {hw}");
         assert!(m["plan"]["f64s"].as_u64() >= m["arena_high_water"]["f64s"].as_u64());
         assert!(m["plan"]["indices"].as_u64() >= m["arena_high_water"]["indices"].as_u64());
         assert!(
@@ -144,7 +142,7 @@ fn bundled_fixtures_pass_with_their_budgets() {
         }
         for name in [
             "core_allocations",
-            "plan_tight",
+            "plan_exact",
             "must_certify",
             "golden_cost",
         ] {
@@ -297,22 +295,28 @@ fn malformed_graph_is_a_failed_graph_not_a_crash() {
 
 #[test]
 fn capacity_plan_matches_the_simulated_run() {
-    // Exact plan of a file equals what the firmware run needed for it.
-    let file = fixture("cube3d_s10.g2o");
-    let (out, stdout, _) = run(bin().args(["plan", "--file", &file, "--json"]));
+    // The exact plan of a file (`plan --file`, no solve) equals the arena high-water mark that the
+    // simulated firmware measured when solving it (with r_max at the rank it certifies at, so the
+    // staircase's peak is the plan's).
+    let file = fixture("cube3d_s6_lc03.g2o");
+    let (out, stdout, _) = run(bin().args(["plan", "--file", &file, "--r-max", "5", "--json"]));
     assert_eq!(out.status.code(), Some(0), "{stdout}");
     let plan = json(&stdout);
-    let (_, stdout, _) = run(bin().args(["--json", "--only", "cube3d_s10"]));
-    let v = json(&stdout);
-    assert_eq!(
-        plan["estimate"]["arena_bytes"],
-        v["graphs"][0]["memory"]["arena_needed_bytes"]
-    );
     assert_eq!(plan["exact"], true);
+    let text = format!("{SMALL_DEFAULTS}\nr_max = 5\n[[graph]]\nfile = \"{file}\"\n");
+    let path = budget_file("capacity_plan", &text);
+    let (out, stdout, _) = run(bin().arg("--budget").arg(&path).arg("--json"));
+    assert_eq!(out.status.code(), Some(0), "{stdout}");
+    let v = json(&stdout);
+    let g = &v["graphs"][0];
+    assert_eq!(g["result"]["certified"], true);
+    let hw = &g["memory"]["arena_high_water"];
+    assert_eq!(plan["estimate"]["solve_f64s"], hw["f64s"], "{stdout}");
+    assert_eq!(plan["estimate"]["solve_indices"], hw["indices"], "{stdout}");
 
     // Synthetic estimate plus the largest graph that fits an arena.
     let (out, stdout, _) = run(bin().args([
-        "plan", "--poses", "1000", "--edges", "1200", "--d", "3", "--arena", "4000000",
+        "plan", "--poses", "1000", "--edges", "1200", "--d", "3", "--arena", "2000000",
     ]));
     assert_eq!(out.status.code(), Some(0), "{stdout}");
     assert!(stdout.contains("estimate"), "{stdout}");
@@ -323,11 +327,11 @@ fn capacity_plan_matches_the_simulated_run() {
     assert!(stdout.contains("does not fit"), "{stdout}");
     assert!(stdout.contains("Largest graph that fits"), "{stdout}");
     let (_, stdout, _) = run(bin().args([
-        "plan", "--poses", "1000", "--edges", "1200", "--d", "3", "--arena", "4000000", "--json",
+        "plan", "--poses", "1000", "--edges", "1200", "--d", "3", "--arena", "2000000", "--json",
     ]));
     let v = json(&stdout);
     let best = &v["largest_fitting"];
-    assert!(best["arena_bytes"].as_u64().unwrap() <= 4_000_000);
+    assert!(best["arena_bytes"].as_u64().unwrap() <= 2_000_000);
     assert!(best["poses"].as_u64().unwrap() < 1000);
     assert_eq!(v["fits"], false);
 

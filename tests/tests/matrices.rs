@@ -7,8 +7,9 @@ use nalgebra::{DMatrix, DVector};
 use sesync_core::chordal::chordal_initialization;
 use sesync_core::matrices::{
     fill_certificate, fill_rotational, fill_translational, objective, DataMatrices, Factor, Kind,
-    Pattern, PIN,
+    PIN,
 };
+use sesync_core::sparse::SymbolicCholesky;
 use sesync_core::{Arena, Pose};
 use sesync_tests::dense;
 use sesync_tests::random::random_graph;
@@ -22,13 +23,16 @@ fn mat_rel(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
 }
 
 /// Dense symmetric matrix from an upper-triangle pattern and values.
-fn densify(p: &Pattern<'_>, values: &[f64]) -> DMatrix<f64> {
-    let mut m = DMatrix::zeros(p.dim, p.dim);
-    for c in 0..p.dim {
-        for k in p.col_ptr[c] as usize..p.col_ptr[c + 1] as usize {
-            let r = p.row_idx[k] as usize;
-            m[(r, c)] = values[k];
-            m[(c, r)] = values[k];
+/// The symmetric matrix a factor holds: its permuted copy C = P A P^T (upper triangle), filled in
+/// place through positions, read back in the original order.
+fn densify(sym: &SymbolicCholesky<'_>, values: &[f64]) -> DMatrix<f64> {
+    let (c, perm) = (sym.permuted_pattern(), sym.perm());
+    let mut m = DMatrix::zeros(sym.n(), sym.n());
+    for col in 0..sym.n() {
+        for k in c.col_range(col) {
+            let (i, j) = (perm[c.row_idx[k] as usize] as usize, perm[col] as usize);
+            m[(i, j)] = values[k];
+            m[(j, i)] = values[k];
         }
     }
     m
@@ -127,27 +131,26 @@ fn sparse_matrices_match_dense_definitions() {
         let mut arena = Arena::new(&mut b.f, &mut b.i);
 
         // L(W^tau) (12a), with vertex PIN pinned to the identity.
-        let t = Factor::new(Kind::Translational, d, n, e, 1, &mut arena).unwrap();
-        let mut vals = vec![0.0; t.pattern.nnz()];
-        fill_translational(&t.pattern, n, e, &mut vals);
+        let mut t = Factor::new(Kind::Translational, d, n, e, 1, &mut arena).unwrap();
+        let (sym, vals) = t.fill_target();
+        fill_translational(&sym, n, e, vals);
         let mut lw = dense::laplacian_tau(n, e);
         for k in 0..n {
             lw[(PIN, k)] = 0.0;
             lw[(k, PIN)] = 0.0;
         }
         lw[(PIN, PIN)] = 1.0;
-        assert!(mat_rel(&densify(&t.pattern, &vals), &lw) < 1e-12);
+        assert!(mat_rel(&densify(&sym, vals), &lw) < 1e-12);
 
         // L(G~rho) (13) plus a shift.
-        let r = Factor::new(Kind::Rotational, d, n, e, 1, &mut arena).unwrap();
-        let mut vals = vec![0.0; r.pattern.nnz()];
-        fill_rotational(&r.pattern, d, n, e, 0.25, &mut vals);
+        let mut r = Factor::new(Kind::Rotational, d, n, e, 1, &mut arena).unwrap();
+        let (sym, vals) = r.fill_target();
+        fill_rotational(&sym, d, n, e, 0.25, vals);
         let lg = dense::connection_laplacian(d, n, e) + DMatrix::identity(d * n, d * n) * 0.25;
-        assert!(mat_rel(&densify(&r.pattern, &vals), &lg) < 1e-12);
+        assert!(mat_rel(&densify(&sym, vals), &lg) < 1e-12);
 
         // M (17b) with the translation of PIN pinned, minus Lambda, plus eta on the rotation block.
-        let c = Factor::new(Kind::Certificate, d, n, e, 1, &mut arena).unwrap();
-        let mut vals = vec![0.0; c.pattern.nnz()];
+        let mut c = Factor::new(Kind::Certificate, d, n, e, 1, &mut arena).unwrap();
         let lambda: Vec<f64> = (0..n)
             .flat_map(|k| {
                 let mut blk = [0.0; 9];
@@ -160,7 +163,8 @@ fn sparse_matrices_match_dense_definitions() {
                 blk.into_iter().take(d * d).collect::<Vec<_>>()
             })
             .collect();
-        fill_certificate(&c.pattern, d, n, e, &lambda, 0.5, &mut vals);
+        let (sym, vals) = c.fill_target();
+        fill_certificate(&sym, d, n, e, &lambda, 0.5, vals);
         let mut mm = dense::m_matrix(d, n, e);
         for k in 0..n + d * n {
             mm[(PIN, k)] = 0.0;
@@ -178,7 +182,7 @@ fn sparse_matrices_match_dense_definitions() {
             mm[(n + k, n + k)] += 0.5;
         }
         assert!(
-            mat_rel(&densify(&c.pattern, &vals), &mm) < 1e-12,
+            mat_rel(&densify(&sym, vals), &mm) < 1e-12,
             "certificate matrix d={d} n={n}"
         );
     }

@@ -69,11 +69,14 @@ fn datasets_are_solved_and_match_reference_values() {
         );
         assert_eq!(r.status, Status::GloballyOptimal);
         assert!(r.relative_gap <= 1e-6);
-        // The plan is exact: the workspace high-water mark equals it.
+        // The plan is exact: the high-water mark is the plan's peak for the rank reached, and the
+        // plan's total (staircase up to r_max) bounds it.
         assert_eq!(
-            sol.high_water, sol.plan.total,
+            Some(sol.high_water),
+            sol.plan.expected_high_water(&r),
             "{file}: plan vs high-water mark"
         );
+        assert!(sol.high_water.bytes() <= sol.plan.bytes());
         seen += 1;
     }
     assert_eq!(seen, 12);
@@ -124,18 +127,17 @@ fn disconnected_graph_solves_each_component() {
     let g = Graph::new(3, n, &edges, &[], &[]).unwrap();
     let sol = solve_graph(&g, &Options::default()).expect("solve");
     assert_eq!(sol.plan.components, 2);
-    let ra = solve_graph(
+    let sa = solve_graph(
         &Graph::new(3, a.n, &a.edges, &[], &[]).unwrap(),
         &Options::default(),
     )
-    .unwrap()
-    .report;
-    let rb = solve_graph(
+    .unwrap();
+    let sb = solve_graph(
         &Graph::new(3, b.n, &b.edges, &[], &[]).unwrap(),
         &Options::default(),
     )
-    .unwrap()
-    .report;
+    .unwrap();
+    let (ra, rb) = (sa.report, sb.report);
     let r = sol.report;
     assert!(r.certified);
     assert!(((ra.cost + rb.cost) - r.cost).abs() <= 1e-9 * r.cost);
@@ -143,4 +145,13 @@ fn disconnected_graph_solves_each_component() {
     assert_eq!(sol.components.len(), 2);
     assert!(sol.components.iter().all(|c| c.certified));
     assert!(sol.high_water.bytes() <= sol.plan.bytes());
+    // Exact: the components run one after the other in the same memory, after the bookkeeping
+    // (parent, label, local numbering, members: 4 n indices), each to its own plan's peak.
+    let peak = |s: &sesync_std::solve::HostSolution| {
+        let fp = s.plan.footprint;
+        let esc = s.report.status == Status::EigenSolverFailed;
+        fp.peak(s.report.max_rank, s.report.rank, esc)
+    };
+    let want = sesync_core::Req::idx(4 * n).and(peak(&sa).or(peak(&sb)));
+    assert_eq!(sol.high_water, want);
 }

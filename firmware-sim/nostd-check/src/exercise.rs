@@ -160,7 +160,12 @@ pub fn run() -> Result<Report, Failure> {
 
     // The whole SE-Sync pipeline on this graph: plan, solve both components, certify. The data
     // are exact (a closed square of quarter turns), so the estimate must be proven optimal.
-    let opts = Options::default();
+    // Staircase at r0 only: every component then ends at the plan's rank, and the high-water
+    // mark is the plan exactly.
+    let opts = Options {
+        r_max: Options::default().r0,
+        ..Options::default()
+    };
     let mut edge_scratch = [Edge::ZERO; M];
     let plan = {
         let mut sf = [0f64; 2048];

@@ -9,8 +9,8 @@ use sesync_std::solve::{describe_solve_error, status_name};
 use sesync_std::{describe_graph, describe_parse};
 
 use super::{
-    pct, Check, Counter, GoldenReport, GraphResult, MemoryReport, ResultReport, StreamReport,
-    Timings, WorkReport, PLAN_SLACK,
+    Check, Counter, GoldenReport, GraphResult, MemoryReport, ResultReport, StreamReport, Timings,
+    WorkReport,
 };
 use crate::budget::{Budget, GraphSpec};
 use crate::firmware::{arena_bytes_for, GraphInfo, Outcome, Phases, Run, Solved};
@@ -289,7 +289,7 @@ fn solved_checks(
     expectation_checks(g, checks, spec, &s.report);
 }
 
-/// Memory: the plan bounds the high-water mark and is tight.
+/// Memory: the plan bounds the high-water mark and is exact.
 fn plan_checks(g: &mut GraphResult, checks: &mut Vec<Check>, s: &Solved) {
     let (plan, hw) = (s.plan.total, s.high_water);
     let over = plan.bytes() as f64 / (hw.bytes().max(1)) as f64 - 1.0;
@@ -302,17 +302,21 @@ fn plan_checks(g: &mut GraphResult, checks: &mut Vec<Check>, s: &Solved) {
             hw.f64s, hw.idx, plan.f64s, plan.idx
         ),
     ));
-    checks.push(fatal(
-        "plan_tight",
-        over <= PLAN_SLACK,
-        format!(
-            "plan {} bytes is {} above the high-water {} bytes (limit {})",
-            plan.bytes(),
-            pct(over),
-            hw.bytes(),
-            pct(PLAN_SLACK)
-        ),
-    ));
+    // Exact: the high-water mark is the plan's peak for the rank the staircase reached (the
+    // plan's total is for r_max). Disconnected graphs: each component has its own peak.
+    if let Some(want) = s.plan.expected_high_water(&s.report) {
+        checks.push(fatal(
+            "plan_exact",
+            hw == want,
+            format!(
+                "high-water {} bytes == plan at rank {} ({} bytes; {} at r_max)",
+                hw.bytes(),
+                s.report.rank,
+                want.bytes(),
+                plan.bytes()
+            ),
+        ));
+    }
     let scratch_req = Plan::scratch_req(s.plan.d, s.plan.n, s.plan.m);
     let shw = s.scratch_high_water;
     checks.push(fatal(

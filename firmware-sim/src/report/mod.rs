@@ -15,9 +15,6 @@ use sesync_core::Req;
 use crate::alloc_count::AllocStats;
 use crate::firmware::{Phases, RamLayout};
 
-/// The plan may exceed the measured high-water mark by at most this fraction.
-pub const PLAN_SLACK: f64 = 0.10;
-
 /// An element count pair.
 #[derive(Clone, Copy, Debug, Default, Serialize)]
 pub struct Elements {
