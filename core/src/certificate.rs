@@ -94,7 +94,7 @@ pub fn rounding_floor(
     let a = amplification;
     let schur = rho_r + 2.0 * libm::sqrt(rho_t * rho_r) * a + rho_t * a * a;
     (
-        rho_t.max(rho_r),
+        crate::matrices::worse(rho_t, rho_r),
         if schur.is_nan() { f64::INFINITY } else { schur },
     )
 }

@@ -279,9 +279,11 @@ impl<P: Problem> Ctx<'_, P> {
         Ok(f)
     }
 
-    fn hvp_budget_left(&self) -> bool {
+    /// Products, inner iterations and wall time left (checked at every outer and inner iteration).
+    fn hvp_budget_left(&mut self) -> bool {
         self.counters.hvps < self.limits.hvps
             && self.counters.cg_iterations < self.limits.cg_iterations
+            && !self.problem.out_of_time()
     }
 }
 

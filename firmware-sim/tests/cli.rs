@@ -226,6 +226,27 @@ fn tiny_hvp_budget_stops_within_it_and_is_not_certified() {
 }
 
 #[test]
+fn time_budget_is_a_hard_limit() {
+    // No time at all: the solver does no trust-region iteration, ends budget_exhausted with a true
+    // (loose) bound, and the fatal time check reports the overshoot of rounding and bounding.
+    let text = format!(
+        "{SMALL_DEFAULTS}\n[[graph]]\nfile = \"{}\"\ntime_ms = 0\n",
+        fixture("cube3d_s6_lc03.g2o")
+    );
+    let path = budget_file("tiny-time", &text);
+    let (out, stdout, _) = run(bin().arg("--budget").arg(&path).arg("--json"));
+    assert_eq!(out.status.code(), Some(1), "{stdout}");
+    let v = json(&stdout);
+    let g = &v["graphs"][0];
+    assert_eq!(g["result"]["status"], "budget_exhausted", "{stdout}");
+    assert_eq!(g["result"]["certified"], false);
+    assert_eq!(g["work"]["rtr_iterations"]["used"], 0, "{stdout}");
+    let time = check(g, "time").unwrap();
+    assert_eq!(time["fatal"], true);
+    assert_eq!(time["ok"], false);
+}
+
+#[test]
 fn bad_budget_files_are_setup_errors() {
     let missing = repo().join("fixtures").join("no-such-budget.toml");
     let (out, _, err) = run(bin().arg("--budget").arg(&missing));

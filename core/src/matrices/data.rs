@@ -2,7 +2,7 @@
 //! connection Laplacian part directly, the translational part through the cached factor of the
 //! pinned translational Laplacian), Pi (38b), and the objective (11) of poses.
 
-use super::factor::{Analysis, Factor};
+use super::factor::{worse, Analysis, Factor};
 use super::laplacian::{connection_laplacian_product, fill_translational};
 use super::pattern::Kind;
 use super::{MatrixError, PIN};
@@ -149,7 +149,7 @@ impl<'a, 'g> DataMatrices<'a, 'g> {
         let x = &mut self.rhs[..n];
         x.fill(1.0);
         self.translational.solve(x, 1)?;
-        let inv_norm = x.iter().fold(0.0f64, |m, v| m.max(libm::fabs(*v))) * (1.0 + 1e-3);
+        let inv_norm = x.iter().fold(0.0f64, |m, v| worse(m, libm::fabs(*v))) * (1.0 + 1e-3);
         let (rows, cols) = scratch[..n + d * n].split_at_mut(n);
         rows.fill(0.0);
         cols.fill(0.0);
@@ -165,8 +165,8 @@ impl<'a, 'g> DataMatrices<'a, 'g> {
                 }
             }
         }
-        let r = rows.iter().fold(0.0f64, |m, &v| m.max(v));
-        let c = cols.iter().fold(0.0f64, |m, &v| m.max(v));
+        let r = rows.iter().fold(0.0f64, |m, &v| worse(m, v));
+        let c = cols.iter().fold(0.0f64, |m, &v| worse(m, v));
         Ok(inv_norm * libm::sqrt(r * c))
     }
 

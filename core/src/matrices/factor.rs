@@ -215,15 +215,15 @@ impl<'a> Factor<'a> {
             let c = rows[i] + 2.0;
             let gamma = c * u / (1.0 - c * u);
             let b = block(i);
-            a_priori[b] = a_priori[b].max(gamma * arr[i]);
-            b1_max[b] = b1_max[b].max(arr[i]);
+            a_priori[b] = worse(a_priori[b], gamma * arr[i]);
+            b1_max[b] = worse(b1_max[b], arr[i]);
         }
         // A posteriori: the actual residual C - L D L^T, computed in double-double arithmetic
         // (exact up to 8 u^2 |L||D||L^T|). Usually far below the a priori bound.
         let (xl, rest) = self.work.split_at_mut(n);
         let (seen, list) = self.iwork.split_at_mut(n);
         let mut a_posteriori = [f64::INFINITY; 2];
-        let needed = a_priori[0].max(a_priori[1]) > enough;
+        let needed = worse(a_priori[0], a_priori[1]) > enough;
         if needed
             && self
                 .numeric
@@ -233,7 +233,7 @@ impl<'a> Factor<'a> {
             a_posteriori = [0.0; 2];
             for (k, &r) in rest[..n].iter().enumerate() {
                 let b = block(k);
-                a_posteriori[b] = a_posteriori[b].max(r);
+                a_posteriori[b] = worse(a_posteriori[b], r);
             }
             for b in 0..2 {
                 a_posteriori[b] += 8.0 * u * u * b1_max[b];
@@ -289,7 +289,7 @@ impl<'a> Factor<'a> {
             let k = if r < n { r } else { (r - n) / d };
             let t = 2.0 * deg[k.min(n - 1)] + 4.0;
             let b = usize::from(r >= n);
-            worst[b] = worst[b].max(t * u / (1.0 - t * u) * sum);
+            worst[b] = worse(worst[b], t * u / (1.0 - t * u) * sum);
         }
         worst
     }
@@ -309,5 +309,15 @@ impl<'a> Factor<'a> {
         }
         self.numeric
             .solve_in_place(&self.symbolic, x, nrhs, self.work)
+    }
+}
+
+/// The larger of two error bounds, where NaN (a bound that could not be computed) is infinite:
+/// `f64::max` would drop it and let a floor vanish.
+pub fn worse(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::INFINITY
+    } else {
+        a.max(b)
     }
 }

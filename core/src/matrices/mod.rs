@@ -18,7 +18,7 @@ mod pattern;
 
 pub use certificate_matrix::{fill_certificate, fill_certificate_abs_terms};
 pub use data::{objective, DataMatrices};
-pub use factor::{Analysis, Factor, FactorSizes};
+pub use factor::{worse, Analysis, Factor, FactorSizes};
 pub use incidence::{
     omega_diagonal, reduced_incidence, reduced_incidence_req, t_tilde, t_tilde_req,
 };

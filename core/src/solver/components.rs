@@ -131,6 +131,8 @@ fn combine(a: Report, b: Report) -> Report {
     let gap = cost - lower_bound;
     let relative_gap = gap / libm::fabs(cost).max(1e-300);
     let sdp_certified = a.sdp_certified && b.sdp_certified;
+    // Each component is certified within its own allowance, so the sum of the gaps is within the
+    // sum of the allowances.
     let certified = a.certified && b.certified;
     let worst = |s: Status| match s {
         Status::GloballyOptimal => 0,
@@ -162,6 +164,7 @@ fn combine(a: Report, b: Report) -> Report {
         status,
         sdp_certified,
         certified,
+        allowed_gap: a.allowed_gap + b.allowed_gap,
         cost,
         sdp_value: a.sdp_value + b.sdp_value,
         lower_bound,

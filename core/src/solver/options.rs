@@ -18,6 +18,7 @@ pub enum Initialization {
 
 /// Solver options; defaults follow the reference implementation.
 #[derive(Clone, Copy, Debug)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Options {
     /// First staircase rank (>= d).
     pub r0: usize,

@@ -46,13 +46,18 @@ pub struct Timings {
 
 /// Result of one connected component (or a whole connected graph).
 #[derive(Clone, Copy, Debug)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Report {
     /// What was established.
     pub status: Status,
     /// lambda_min(S) >= -eta proven: `lower_bound` is valid and the relaxation is solved.
     pub sdp_certified: bool,
-    /// The estimate is proven globally optimal within `gap_tol`.
+    /// The estimate is proven globally optimal: `sdp_certified` and `gap <= allowed_gap`. For a
+    /// graph of several components: every component is certified within its own allowance.
     pub certified: bool,
+    /// The suboptimality gap that counts as certified: max(gap_tol |cost|, gap_abs_tol), summed
+    /// over the components of a disconnected graph.
+    pub allowed_gap: f64,
     /// Objective (11) of the returned estimate, F(Q~ R^T R).
     pub cost: f64,
     /// F(Q~ Y^T Y) at the final staircase point (an upper bound on p*_SDP).
@@ -92,6 +97,7 @@ impl Report {
         status: Status::BudgetExhausted,
         sdp_certified: false,
         certified: false,
+        allowed_gap: 0.0,
         cost: f64::NAN,
         sdp_value: f64::NAN,
         lower_bound: f64::NEG_INFINITY,

@@ -49,6 +49,7 @@ impl Estimate {
             ),
             sdp_certified,
             certified,
+            allowed_gap: self.allowed,
             cost: self.cost,
             sdp_value: self.sdp_value,
             lower_bound: self.bound.lower_bound,

@@ -384,12 +384,11 @@ fn work_checks(
     checks.push(Check {
         name: "time",
         ok: b.time_ms == u64::MAX || solve_ms <= allowed as f64,
-        // The solver checks the clock between iterations, and rounding and verification finish
-        // after it: wall time can overshoot by one iteration plus those. Reported, not fatal.
-        fatal: false,
+        // A hard limit: the solver checks the clock at every trust-region and tCG iteration and in
+        // the eigen-solver; rounding and the bound (bounded work) still finish after it runs out.
+        fatal: true,
         detail: format!(
-            "solve {solve_ms:.1} ms <= {} ms ({} per component; checked by the solver between \
-             iterations, so it can overshoot; not fatal)",
+            "solve {solve_ms:.1} ms <= {} ms ({} per component)",
             fmt_lim(lim(allowed)),
             fmt_lim(lim(b.time_ms))
         ),
