@@ -884,36 +884,414 @@ fn larger_random_graphs_exercise_compaction() {
     assert!(compactions > 0, "no compaction exercised");
 }
 
-/// The a posteriori residual of a factorization: tiny for a correct factor, and equal to the dense
-/// residual |P A P^T - L D L^T| row sums (within rounding of the dense check).
+/// Exact sums of products of f64s, independent of the double-double arithmetic under test: a
+/// fixed-point integer in 32-bit digits (each held in an i128, carries resolved only at the end),
+/// digit k weighing 2^(32 k + EXACT_BASE). Covers every product of up to three finite f64s.
+struct Exact {
+    digits: Vec<i128>,
+}
+
+/// Weight of digit 0: a multiple of 32 below the smallest exponent of a triple product (3 x -1074).
+const EXACT_BASE: i64 = -3328;
+/// Digits up to 2^3328, above the largest triple product (3 x 1024).
+const EXACT_DIGITS: usize = 210;
+
+/// x = (-1)^neg m 2^e exactly, m < 2^53.
+fn split_f64(x: f64) -> (bool, u64, i64) {
+    assert!(x.is_finite());
+    let bits = x.to_bits();
+    let exp = ((bits >> 52) & 0x7ff) as i64;
+    let frac = bits & ((1u64 << 52) - 1);
+    let neg = bits >> 63 == 1;
+    if exp == 0 {
+        (neg, frac, -1074)
+    } else {
+        (neg, frac | (1u64 << 52), exp - 1075)
+    }
+}
+
+/// 2^e as an f64 (0 below the subnormals).
+fn pow2(e: i64) -> f64 {
+    if e < -1074 {
+        0.0
+    } else if e < -1022 {
+        f64::from_bits(1u64 << (e + 1074))
+    } else {
+        f64::from_bits(((e + 1023) as u64) << 52)
+    }
+}
+
+impl Exact {
+    fn new() -> Self {
+        Exact {
+            digits: vec![0; EXACT_DIGITS],
+        }
+    }
+
+    /// += the product of `factors` (up to three), exactly.
+    fn add_product(&mut self, factors: &[f64]) {
+        assert!(factors.len() <= 3);
+        let (mut neg, mut e) = (false, 0i64);
+        // The product of the mantissas in 32-bit limbs (at most 159 bits).
+        let mut limbs = [0u64; 6];
+        limbs[0] = 1;
+        for &f in factors {
+            let (s, m, ex) = split_f64(f);
+            if m == 0 {
+                return;
+            }
+            neg ^= s;
+            e += ex;
+            let mut carry: u128 = 0;
+            for l in limbs.iter_mut() {
+                let v = *l as u128 * m as u128 + carry;
+                *l = (v & 0xffff_ffff) as u64;
+                carry = v >> 32;
+            }
+            assert_eq!(carry, 0);
+        }
+        let pos = (e - EXACT_BASE) as usize;
+        let (k0, off) = (pos / 32, pos % 32);
+        for (t, &l) in limbs.iter().enumerate() {
+            let v = (l as i128) << off;
+            let (lo, hi) = (v & 0xffff_ffff, v >> 32);
+            let sign = if neg { -1 } else { 1 };
+            self.digits[k0 + t] += sign * lo;
+            self.digits[k0 + t + 1] += sign * hi;
+        }
+    }
+
+    /// Digits in [0, 2^32) and the carry out of the top (-1 for a negative value, else 0).
+    fn resolve(digits: &[i128]) -> (Vec<i128>, i128) {
+        let mut out = digits.to_vec();
+        let mut carry = 0i128;
+        for d in out.iter_mut() {
+            let v = *d + carry;
+            carry = v.div_euclid(1 << 32);
+            *d = v.rem_euclid(1 << 32);
+        }
+        (out, carry)
+    }
+
+    /// The exact value, rounded to f64 (relative error below 2 u).
+    fn value(&self) -> f64 {
+        let (mut digits, carry) = Self::resolve(&self.digits);
+        let mut sign = 1.0;
+        if carry < 0 {
+            let negated: Vec<i128> = self.digits.iter().map(|d| -d).collect();
+            let (d, c) = Self::resolve(&negated);
+            assert_eq!(c, 0);
+            digits = d;
+            sign = -1.0;
+        } else {
+            assert_eq!(carry, 0);
+        }
+        let mut v = 0.0;
+        for (k, &d) in digits.iter().enumerate().rev() {
+            if d != 0 {
+                v += d as f64 * pow2(32 * k as i64 + EXACT_BASE);
+            }
+        }
+        sign * v
+    }
+}
+
 #[test]
-fn residual_row_sums_match_dense_residual() {
+fn exact_arithmetic_is_exact() {
+    // (1 + 2^-60) - 1 and a product far below the double-double range both survive.
+    let mut e = Exact::new();
+    e.add_product(&[1.0]);
+    e.add_product(&[pow2(-60)]);
+    e.add_product(&[-1.0]);
+    assert_eq!(e.value(), pow2(-60));
+    let mut e = Exact::new();
+    let x = 1.0 + f64::EPSILON;
+    e.add_product(&[x, x, x]);
+    e.add_product(&[-1.0]);
+    // (1 + eps)^3 - 1 = 3 eps + 3 eps^2 + eps^3 (f64 has no room for all three terms).
+    let want = 3.0 * f64::EPSILON + 3.0 * f64::EPSILON * f64::EPSILON;
+    assert!((e.value() - want).abs() <= f64::EPSILON * want);
+    assert!(e.value() > 3.0 * f64::EPSILON);
+    // Products far outside the double range cancel exactly.
+    let mut e = Exact::new();
+    e.add_product(&[pow2(-1000), pow2(-1000), pow2(1000)]);
+    e.add_product(&[-pow2(-1000)]);
+    e.add_product(&[pow2(-1074), pow2(-1074), -pow2(-1074)]);
+    e.add_product(&[pow2(-1074), pow2(-1074), pow2(-1074)]);
+    assert_eq!(e.value(), 0.0);
+    let mut e = Exact::new();
+    e.add_product(&[-1e300, 1e-300, 2.5]);
+    e.add_product(&[pow2(-1000), pow2(500), pow2(501)]);
+    let want = 2.0 - 2.5 * (1e300 * 1e-300);
+    assert!((e.value() - want).abs() <= 1e-15, "{} vs {want}", e.value());
+}
+
+/// R = C - L D L^T (L unit lower, dense) entry by entry in exact arithmetic, then rounded.
+fn exact_residual(c: &DMatrix<f64>, l: &DMatrix<f64>, d: &[f64]) -> DMatrix<f64> {
+    let n = c.nrows();
+    DMatrix::from_fn(n, n, |i, j| {
+        let mut e = Exact::new();
+        e.add_product(&[c[(i, j)]]);
+        for k in 0..=i.min(j) {
+            if l[(i, k)] != 0.0 && l[(j, k)] != 0.0 {
+                e.add_product(&[-l[(i, k)], d[k], l[(j, k)]]);
+            }
+        }
+        e.value()
+    })
+}
+
+/// Row sums of |M|.
+fn abs_row_sums(m: &DMatrix<f64>) -> Vec<f64> {
+    (0..m.nrows())
+        .map(|i| m.row(i).iter().map(|x| x.abs()).sum())
+        .collect()
+}
+
+/// Row sums of |L||D||L^T|: the scale of the double-double error (8 u^2 per entry).
+fn ldl_abs_row_sums(l: &DMatrix<f64>, d: &[f64]) -> Vec<f64> {
+    let la = l.abs();
+    let dd = DMatrix::from_diagonal(&nalgebra::DVector::from_iterator(
+        d.len(),
+        d.iter().map(|x| x.abs()),
+    ));
+    abs_row_sums(&(&la * dd * la.transpose()))
+}
+
+const U: f64 = f64::EPSILON * 0.5;
+
+/// Checks the factor's `residual_row_sums` against the exact residual of its own L and D against
+/// `pap` (= C = P A P^T as factored), row by row; returns how many rows have a nonzero residual.
+fn check_residual_rows(
+    sym: &SymbolicCholesky<'_>,
+    num: &mut NumericCholesky<'_>,
+    pap: &DMatrix<f64>,
+    what: &str,
+) -> usize {
+    let dim = sym.n();
+    let (mut xl, mut rs) = (vec![0.0; dim], vec![0.0; dim]);
+    let (mut seen, mut list) = (vec![0u32; dim], vec![0u32; dim]);
+    num.residual_row_sums(sym, &mut xl, &mut rs, &mut seen, &mut list)
+        .unwrap();
+    let l = dense_l(sym, num);
+    let exact = abs_row_sums(&exact_residual(pap, &l, num.d()));
+    let b1 = ldl_abs_row_sums(&l, num.d());
+    let mut nonzero = 0;
+    for i in 0..dim {
+        // Ours: each entry exact up to 8 u^2 (|L||D||L^T|)_ij and one rounding, then a sum of at
+        // most 2 dim terms; the exact one: rounded entries and a sum of dim terms.
+        let tol = 16.0 * U * U * b1[i] + 4.0 * (dim as f64 + 2.0) * U * exact[i];
+        assert!(
+            rs[i] >= exact[i] - tol,
+            "{what}, row {i}: residual {:e} underestimates the exact {:e}",
+            rs[i],
+            exact[i]
+        );
+        assert!(
+            rs[i] <= exact[i] + tol,
+            "{what}, row {i}: residual {:e} above the exact {:e}",
+            rs[i],
+            exact[i]
+        );
+        if exact[i] > 1e3 * tol {
+            nonzero += 1;
+        }
+    }
+    nonzero
+}
+
+/// P S A S P^T for S = diag(2^k_i), k_i in [-range, range]: exact scaling, a wide dynamic range.
+fn scaled(m: &Sym, rng: &mut Rng, range: usize) -> Sym {
+    let s: Vec<f64> = (0..m.n)
+        .map(|_| pow2(rng.below(2 * range + 1) as i64 - range as i64))
+        .collect();
+    let mut out = Sym::new(m.n);
+    for j in 0..m.n {
+        for i in 0..=j {
+            if m.has(i, j) {
+                out.set(i, j, s[i] * m.a[(i, j)] * s[j]);
+            }
+        }
+    }
+    out
+}
+
+/// The a posteriori residual of a factorization equals the exact residual |P A P^T - L D L^T| row
+/// sums (computed independently, in exact integer arithmetic) to within its documented error:
+/// a residual that underestimates (all zeros, a dropped term, a factor of 1/2) fails.
+#[test]
+fn residual_row_sums_match_exact_residual() {
     let mut rng = Rng(77);
-    for (n, p) in [(1usize, 0.5), (8, 0.4), (30, 0.2), (45, 0.1)] {
-        let m = random_block_spd(&mut rng, n, 3, p);
+    let (mut rows, mut nonzero) = (0, 0);
+    for (nb, p, range) in [
+        (1usize, 0.5, 0usize),
+        (8, 0.4, 0),
+        (20, 0.2, 0),
+        (12, 0.3, 20),
+        (30, 0.1, 3),
+    ] {
+        let m = random_block_spd(&mut rng, nb, 3, p);
+        let m = if range > 0 {
+            scaled(&m, &mut rng, range)
+        } else {
+            m
+        };
         with_factor(&m, Ordering::Amd, |sym, num, v| {
             num.factor(sym, v).unwrap();
-            let dim = m.n;
-            let (mut xl, mut rs) = (vec![0.0; dim], vec![0.0; dim]);
-            let (mut seen, mut list) = (vec![0u32; dim], vec![0u32; dim]);
-            num.residual_row_sums(sym, &mut xl, &mut rs, &mut seen, &mut list)
-                .unwrap();
-            let l = dense_l(sym, num);
-            let d = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(num.d()));
             let pap = permuted(&m.a, sym.perm());
-            let r = &pap - &l * d * l.transpose();
-            let scale = pap.abs().max();
-            for (i, &ours) in rs.iter().enumerate() {
-                let dense_row: f64 = r.row(i).iter().map(|x| x.abs()).sum();
-                // Both are at roundoff level; ours is the more accurate (double-double).
-                assert!(
-                    ours <= 64.0 * f64::EPSILON * scale * dim as f64,
-                    "row {i}: {}",
-                    ours
-                );
-                assert!((ours - dense_row).abs() <= 64.0 * f64::EPSILON * scale * dim as f64);
-            }
-            // And a wrong factor is caught: the residual of L D L^T against 2 A is about |A|.
+            nonzero += check_residual_rows(sym, num, &pap, &format!("{nb} blocks"));
+            rows += m.n;
         });
     }
+    // The test has teeth: roundoff leaves a residual far above the tolerance in most rows.
+    assert!(
+        2 * nonzero > rows,
+        "{nonzero} of {rows} rows with a residual"
+    );
+}
+
+/// A 2D pose graph: a ring of `n` poses with chords, random rotations and weights.
+fn ring_edges(n: usize, rng: &mut Rng) -> Vec<sesync_core::Edge> {
+    let mut edges = vec![];
+    let mut push = |i: usize, j: usize, rng: &mut Rng| {
+        let a = 3.0 * rng.sym();
+        let (c, s) = (a.cos(), a.sin());
+        edges.push(sesync_core::Edge {
+            i: i as u32,
+            j: j as u32,
+            r: [c, s, -s, c, 0.0, 0.0, 0.0, 0.0, 0.0],
+            t: [5.0 * rng.sym(), 5.0 * rng.sym(), 0.0],
+            kappa: 0.5 + 50.0 * rng.unit(),
+            tau: 0.5 + 50.0 * rng.unit(),
+        });
+    };
+    for i in 0..n {
+        push(i, (i + 1) % n, rng);
+    }
+    for _ in 0..n / 2 {
+        let i = rng.below(n);
+        let j = (i + 2 + rng.below(n - 3)) % n;
+        push(i.min(j), i.max(j), rng);
+    }
+    edges
+}
+
+/// The analysis and an empty numeric factor of the certificate matrix of `edges`.
+fn certificate_factor<'a>(
+    (d, n): (usize, usize),
+    edges: &[sesync_core::Edge],
+    arena: &mut Arena<'a>,
+) -> sesync_core::matrices::Factor<'a> {
+    use sesync_core::matrices::{Factor, Kind};
+    Factor::new(Kind::Certificate, d, n, edges, 1, arena).expect("arena large enough")
+}
+
+/// The certificate matrix of a ring (Lambda = 0, shift eta) filled into `f`; returns C = P A P^T
+/// dense (as factored) before factoring it.
+fn fill_and_factor(
+    f: &mut sesync_core::matrices::Factor<'_>,
+    (d, n): (usize, usize),
+    edges: &[sesync_core::Edge],
+    lambda: &[f64],
+    eta: f64,
+) -> DMatrix<f64> {
+    let (sym, values) = f.fill_target();
+    sesync_core::matrices::fill_certificate(&sym, d, n, edges, lambda, eta, values);
+    let c = sym.permuted_pattern();
+    let dim = sym.n();
+    let mut dense = DMatrix::zeros(dim, dim);
+    for col in 0..dim {
+        for k in c.col_range(col) {
+            let row = c.row_idx[k] as usize;
+            dense[(row, col)] = values[k];
+            dense[(col, row)] = values[k];
+        }
+    }
+    f.factor()
+        .expect("the shifted certificate matrix is positive definite");
+    dense
+}
+
+/// `Factor::backward_error_bound` bounds the exact residual's row sums in each block of rows
+/// (translation rows, rotation rows), a posteriori (forced with `enough = 0`) and a priori alone
+/// (`enough = inf`); the a posteriori one is tight.
+#[test]
+fn backward_error_bound_covers_the_exact_residual() {
+    let mut rng = Rng(2024);
+    let mut fb = vec![0.0; 1 << 18];
+    let mut ib = vec![0u32; 1 << 18];
+    for n in [4usize, 9, 16] {
+        let d = 2;
+        let edges = ring_edges(n, &mut rng);
+        let mut arena = Arena::new(&mut fb, &mut ib);
+        let mut f = certificate_factor((d, n), &edges, &mut arena);
+        let lambda = vec![0.0; n * d * d];
+        let c = fill_and_factor(&mut f, (d, n), &edges, &lambda, 0.1);
+        let sym = f.symbolic;
+        let l = dense_l(&sym, &f.numeric);
+        let exact = abs_row_sums(&exact_residual(&c, &l, f.numeric.d()));
+        let b1 = ldl_abs_row_sums(&l, f.numeric.d());
+        let block = |k: usize| usize::from(sym.perm()[k] as usize >= n);
+        let (mut want, mut b1_max) = ([0.0f64; 2], [0.0f64; 2]);
+        for k in 0..sym.n() {
+            want[block(k)] = want[block(k)].max(exact[k]);
+            b1_max[block(k)] = b1_max[block(k)].max(b1[k]);
+        }
+        assert!(want[0] > 0.0 && want[1] > 0.0, "roundoff in both blocks");
+        let post = f.backward_error_bound(n, 0.0);
+        let prio = f.backward_error_bound(n, f64::INFINITY);
+        let slack = 4.0 * (sym.n() as f64 + 2.0) * U;
+        for b in 0..2 {
+            assert!(
+                post[b] >= want[b] * (1.0 - slack),
+                "n {n}, block {b}: bound {:e} below the exact residual {:e}",
+                post[b],
+                want[b]
+            );
+            assert!(
+                prio[b] >= want[b],
+                "n {n}, block {b}: a priori {:e} below the exact residual {:e}",
+                prio[b],
+                want[b]
+            );
+            assert!(post[b] <= prio[b]);
+            assert!(
+                post[b] <= want[b] * (1.0 + slack) + 24.0 * U * U * b1_max[b],
+                "n {n}, block {b}: a posteriori {:e} not tight (exact {:e})",
+                post[b],
+                want[b]
+            );
+        }
+    }
+}
+
+/// A bound that cannot be computed (NaN) makes the floor infinite; it must not vanish into
+/// `f64::max`. Reached through a NaN Lambda entry and a NaN edge weight in the assembly bound.
+#[test]
+fn nan_row_bounds_make_the_floor_infinite() {
+    let mut rng = Rng(5);
+    let (d, n) = (2, 8);
+    let edges = ring_edges(n, &mut rng);
+    let mut fb = vec![0.0; 1 << 16];
+    let mut ib = vec![0u32; 1 << 16];
+    let mut arena = Arena::new(&mut fb, &mut ib);
+    let mut f = certificate_factor((d, n), &edges, &mut arena);
+    let lambda = vec![0.0; n * d * d];
+    fill_and_factor(&mut f, (d, n), &edges, &lambda, 0.1);
+    let finite = f.assembly_error_bound(d, n, &edges, &lambda, 0.1);
+    assert!(finite.iter().all(|b| b.is_finite() && *b > 0.0));
+    // A NaN in one rotation block of Lambda: the rotation rows' bound.
+    let mut bad = lambda.clone();
+    bad[3 * d * d] = f64::NAN;
+    let asm = f.assembly_error_bound(d, n, &edges, &bad, 0.1);
+    assert_eq!(asm[1], f64::INFINITY, "rotation rows: {asm:?}");
+    // A NaN translational weight: the translation rows' bound.
+    let mut nan_edges = edges.clone();
+    nan_edges[2].tau = f64::NAN;
+    let asm = f.assembly_error_bound(d, n, &nan_edges, &lambda, 0.1);
+    assert_eq!(asm[0], f64::INFINITY, "translation rows: {asm:?}");
+    // Through the certificate's floor: both the explicit floor and the Schur one are infinite.
+    fill_and_factor(&mut f, (d, n), &edges, &lambda, 0.1);
+    let floor = sesync_core::certificate::rounding_floor(&mut f, d, n, &edges, &bad, 0.1, 1.0, 0.0);
+    assert_eq!(floor, (f64::INFINITY, f64::INFINITY));
 }
