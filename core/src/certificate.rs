@@ -4,8 +4,9 @@
 //!
 //! [ L_r  V_r ; V_r^T  L(G~rho) + Sigma~ - Lambda + eta I ] > 0  <=>  S + eta I > 0.
 //!
-//! When the factorization fails, [`min_eigenpair`] (LOBPCG, block size 1, preconditioned) finds the
-//! direction of negative curvature that the staircase uses to escape the saddle.
+//! When the factorization fails, [`min_eigenpair`] (block LOBPCG, preconditioned, block size 1 to
+//! [`MAX_EIG_BLOCK`] = 5 from `Options::eig_block_size`, default 1) finds the direction of negative
+//! curvature that the staircase uses to escape the saddle.
 
 use crate::matrices::{fill_certificate, Factor};
 use crate::sparse::SparseError;
