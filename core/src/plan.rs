@@ -85,17 +85,18 @@ impl Plan {
             })
     }
 
-    /// Scratch that [`Plan::compute`] needs, from the sizes alone: the three analyses at once
-    /// (as the solve holds them), each with its pattern and ordering scratch, and the components.
+    /// Scratch that [`Plan::compute`] needs, from the sizes alone: one analysis at a time, with
+    /// its pattern and ordering scratch, and the components.
     pub fn scratch_req(d: usize, n: usize, m: usize) -> Req {
-        let mut all = Req::EMPTY;
+        let mut worst = Req::EMPTY;
         for kind in [Kind::Translational, Kind::Rotational, Kind::Certificate] {
             let dim = kind_dim(kind, d, n);
             let bound = pattern_bound(kind, d, n, m);
-            all = all.and(pattern_req(kind, d, n, m).and(SymbolicCholesky::total_req(dim, bound)));
+            let one = pattern_req(kind, d, n, m).and(SymbolicCholesky::total_req(dim, bound));
+            worst = worst.or(one);
         }
         // Components: parent, label, local numbering, members.
-        Req::idx(4 * n).and(all)
+        Req::idx(4 * n).and(worst)
     }
 
     /// Plan a solve of `graph` with `opts`. `edge_scratch` needs `graph.m()` entries when the
@@ -177,7 +178,7 @@ impl Plan {
     }
 }
 
-/// Run the three analyses of one connected graph in scratch, as the solve does, and measure them.
+/// Run the three analyses of one connected graph in scratch, one at a time, and measure them.
 fn plan_connected(
     d: usize,
     n: usize,
@@ -188,17 +189,22 @@ fn plan_connected(
     if n == 0 {
         return Err(SolveError::Graph(GraphError::Empty));
     }
-    let mut s = scratch.scope();
-    let start = s.in_use();
-    let t = Analysis::new(Kind::Translational, d, n, edges, &mut s)?;
-    let r = Analysis::new(Kind::Rotational, d, n, edges, &mut s)?;
-    let c = Analysis::new(Kind::Certificate, d, n, edges, &mut s)?;
-    let kept = minus(s.in_use(), start);
-    let peak = minus(s.high_water(), start);
-    let sizes = [t.sizes(), r.sizes(), c.sizes()];
-    let used = s.high_water();
-    scratch.absorb(used);
-    Ok(Footprint::new(d, n, opts, sizes, kept, peak))
+    let mut kept = [Req::EMPTY; 3];
+    let mut peaks = [Req::EMPTY; 3];
+    let mut sizes = [FactorSizes::default(); 3];
+    let kinds = [Kind::Translational, Kind::Rotational, Kind::Certificate];
+    for (k, kind) in kinds.into_iter().enumerate() {
+        // Each analysis alone, in a fresh scope: what it keeps and its peak above its start.
+        let mut s = scratch.scope();
+        let start = s.in_use();
+        let a = Analysis::new(kind, d, n, edges, &mut s)?;
+        kept[k] = minus(s.in_use(), start);
+        peaks[k] = minus(s.high_water(), start);
+        sizes[k] = a.sizes();
+        let used = s.high_water();
+        scratch.absorb(used);
+    }
+    Ok(Footprint::new(d, n, opts, sizes, kept, peaks))
 }
 
 fn minus(a: Req, b: Req) -> Req {

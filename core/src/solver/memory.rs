@@ -2,11 +2,12 @@
 //! each phase carves in a scope and returns. The solve and [`crate::plan`] both use this
 //! arithmetic, so the plan is the high-water mark.
 //!
-//! Held for the whole solve (in this order): the three symbolic analyses (translational,
-//! rotational, certificate: indices only), the translational factor with its solve scratch, the
-//! point Y (r_top d n), Lambda (n d^2) and the Jacobi diagonal (n). Then, one at a time:
-//! - init: the rotational factor and the chordal rotations, then the scratch of the
-//!   preconditioner's regularization and of the amplification bound;
+//! Held for the whole solve (in this order): the symbolic analyses (indices only) of the
+//! translational matrix, of the rotational one when the Cholesky preconditioner needs it, and of
+//! the certificate matrix; the translational factor with its solve scratch, the point Y (r_top d n),
+//! Lambda (n d^2) and the Jacobi diagonal (n). Then, one at a time:
+//! - init: the rotational factor (and its analysis, when it is not held) and the chordal
+//!   rotations, then the scratch of the preconditioner's regularization and the amplification bound;
 //! - optimize(r): the preconditioner factor (Cholesky only) and the trust region's 7 r d n vectors;
 //! - verify(r): Y Q~ (r d n), then the certificate factor;
 //! - escape(r): the preconditioner factor, the eigen-solver's blocks, and two (r + 1) d n points;
@@ -79,10 +80,10 @@ pub struct Footprint {
     pub r0: usize,
     /// Sizes of the translational, rotational and certificate matrices and factors.
     pub factors: [FactorSizes; 3],
-    /// What the three analyses keep.
-    pub analyses: Req,
-    /// The high-water mark while analysing (analyses kept so far plus pattern and ordering scratch).
-    pub analysis_peak: Req,
+    /// What each analysis keeps (translational, rotational, certificate).
+    pub kept: [Req; 3],
+    /// The high-water mark of each analysis while it runs, above what was in use before it.
+    pub peaks: [Req; 3],
     /// Chordal initialization (else random: no factor at init).
     pub chordal: bool,
     /// The Cholesky preconditioner (a rotational factor while optimizing and escaping).
@@ -92,22 +93,22 @@ pub struct Footprint {
 }
 
 impl Footprint {
-    /// The footprint of a graph whose analyses measured `factors`, `analyses`, `analysis_peak`.
+    /// The footprint of a graph whose analyses measured `factors`, `kept`, `peaks`.
     pub fn new(
         d: usize,
         n: usize,
         opts: &Options,
         factors: [FactorSizes; 3],
-        analyses: Req,
-        analysis_peak: Req,
+        kept: [Req; 3],
+        peaks: [Req; 3],
     ) -> Footprint {
         Footprint {
             d,
             n,
             r0: opts.r0,
             factors,
-            analyses,
-            analysis_peak,
+            kept,
+            peaks,
             chordal: opts.init == Initialization::Chordal,
             cholesky: opts.preconditioner == Preconditioner::RegularizedCholesky,
             eig_block: opts.eig_block_size,
@@ -121,6 +122,34 @@ impl Footprint {
         NumericCholesky::req_of(f.dim, f.nnz_a, f.nnz_l)
             .and(Req::f64s(Factor::work_len(f.dim, max_rhs, self.n)))
             .and(Req::idx(2 * f.dim))
+    }
+
+    /// Whether the rotational analysis is held for the whole solve (the preconditioner needs it in
+    /// every optimize and escape phase); otherwise only the chordal initialization analyses it.
+    pub fn holds_rotational(&self) -> bool {
+        self.cholesky
+    }
+
+    /// The analyses held for the whole solve, in the order they are made.
+    fn held(&self) -> impl Iterator<Item = usize> + '_ {
+        [TRANSLATIONAL, ROTATIONAL, CERTIFICATE]
+            .into_iter()
+            .filter(|&k| k != ROTATIONAL || self.holds_rotational())
+    }
+
+    /// What the held analyses keep.
+    pub fn analyses(&self) -> Req {
+        self.held().fold(Req::EMPTY, |a, k| a.and(self.kept[k]))
+    }
+
+    /// The high-water mark while the held analyses are made, one after the other.
+    pub fn analysis_peak(&self) -> Req {
+        let (mut below, mut peak) = (Req::EMPTY, Req::EMPTY);
+        for k in self.held() {
+            peak = peak.or(below.and(self.peaks[k]));
+            below = below.and(self.kept[k]);
+        }
+        peak
     }
 
     /// One point of St(d, r)^n.
@@ -137,7 +166,7 @@ impl Footprint {
     pub fn persistent(&self, r_top: usize) -> Req {
         let (d, n) = (self.d, self.n);
         let w = self.rhs_width(r_top);
-        self.analyses
+        self.analyses()
             .and(self.factor_req(TRANSLATIONAL, w))
             .and(Req::f64s(n * w))
             .and(self.point(r_top))
@@ -147,10 +176,14 @@ impl Footprint {
     /// Initialization (beyond the persistent part).
     pub fn init(&self) -> Req {
         let (d, n) = (self.d, self.n);
-        let chordal = if self.chordal {
+        let chordal = if !self.chordal {
+            Req::EMPTY
+        } else if self.holds_rotational() {
             self.factor_req(ROTATIONAL, d).and(Req::f64s(n * d * d))
         } else {
-            Req::EMPTY
+            // The analysis (its own peak, then what it keeps) in the same scope as the factor.
+            let numeric = self.factor_req(ROTATIONAL, d).and(Req::f64s(n * d * d));
+            self.peaks[ROTATIONAL].or(self.kept[ROTATIONAL].and(numeric))
         };
         chordal.or(Req::f64s(2 * d * n))
     }
@@ -202,7 +235,7 @@ impl Footprint {
         };
         let escape = last_escape.map_or(Req::EMPTY, |r| base.and(self.escape(r)));
         [
-            (Phase::Analysis, self.analysis_peak),
+            (Phase::Analysis, self.analysis_peak()),
             (Phase::Init, base.and(self.init())),
             (Phase::Optimize, base.and(self.optimize(r_final))),
             (Phase::Verify, base.and(self.verify(r_final))),
@@ -211,7 +244,8 @@ impl Footprint {
         ]
     }
 
-    /// The high-water mark of such a solve.
+    /// The high-water mark of such a solve. The two buffers are separate, so each takes its own
+    /// maximum over the phases (the f64 peak and the index peak may fall in different phases).
     pub fn peak(&self, r_top: usize, r_final: usize, escape_at_final: bool) -> Req {
         self.phases(r_top, r_final, escape_at_final)
             .iter()

@@ -21,8 +21,8 @@ pub(super) struct Phases<'s, 'a, 'g> {
     pub arena: &'s mut Arena<'a>,
     /// Q~ products and translation recovery.
     pub dm: &'s mut DataMatrices<'a, 'g>,
-    /// Analysis of L(G~rho) (preconditioner, chordal initialization).
-    pub rot: Analysis<'a>,
+    /// Analysis of L(G~rho), when the Cholesky preconditioner holds one.
+    pub rot: Option<Analysis<'a>>,
     /// Analysis of the certificate matrix.
     pub cert: Analysis<'a>,
     /// Lambda blocks at the last evaluated point (n d^2).
@@ -305,7 +305,7 @@ impl Levels for Phases<'_, '_, '_> {
 #[allow(clippy::too_many_arguments)]
 fn precond_factor<'b>(
     kind: Preconditioner,
-    rot: &Analysis<'b>,
+    rot: &Option<Analysis<'b>>,
     d: usize,
     n: usize,
     edges: &[Edge],
@@ -313,9 +313,9 @@ fn precond_factor<'b>(
     r: usize,
     arena: &mut Arena<'b>,
 ) -> Result<Option<Factor<'b>>, SolveError> {
-    if kind != Preconditioner::RegularizedCholesky {
+    let (Preconditioner::RegularizedCholesky, Some(rot)) = (kind, rot) else {
         return Ok(None);
-    }
+    };
     let mut f = rot.factor(r, n, arena)?;
     factor_preconditioner(d, n, edges, shift, &mut f)?;
     Ok(Some(f))

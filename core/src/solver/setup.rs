@@ -19,8 +19,9 @@ use crate::workspace::{Arena, OutOfMemory, Req};
 pub(super) struct Persistent<'a, 'g> {
     /// Q~ products and translation recovery (factor of the translational Laplacian).
     pub dm: DataMatrices<'a, 'g>,
-    /// Analysis of L(G~rho): chordal initialization and the Cholesky preconditioner.
-    pub rot: Analysis<'a>,
+    /// Analysis of L(G~rho), held for the Cholesky preconditioner (the chordal initialization
+    /// analyses it in its own scope otherwise).
+    pub rot: Option<Analysis<'a>>,
     /// Analysis of the certificate matrix.
     pub cert: Analysis<'a>,
     /// The staircase point (r_top d n).
@@ -31,6 +32,8 @@ pub(super) struct Persistent<'a, 'g> {
     pub jacobi: &'a mut [f64],
     /// The largest rank the staircase may climb to: r_max, or less if the arena holds less.
     pub r_top: usize,
+    /// Sizes of L(G~rho) and its factor (measured even when the analysis is not held).
+    pub rot_sizes: FactorSizes,
 }
 
 /// The Q~ products' analysis and what the preconditioner needs, from [`Persistent::initialize`].
@@ -53,18 +56,39 @@ impl<'a, 'g> Persistent<'a, 'g> {
     ) -> Result<Self, SolveError> {
         let (d, n, edges) = (graph.d(), graph.n(), graph.edges());
         let avail = arena.available();
-        let before = arena.in_use();
-        let t = Analysis::new(Kind::Translational, d, n, edges, arena)?;
-        let rot = Analysis::new(Kind::Rotational, d, n, edges, arena)?;
-        let cert = Analysis::new(Kind::Certificate, d, n, edges, arena)?;
-        let kept = arena.in_use();
-        let analyses = Req {
-            f64s: kept.f64s - before.f64s,
-            idx: kept.idx - before.idx,
+        let mut kept = [Req::EMPTY; 3];
+        let mut peaks = [Req::EMPTY; 3];
+        let mut analyse = |kind, k: usize, arena: &mut Arena<'a>| {
+            let start = arena.in_use();
+            let a = Analysis::new(kind, d, n, edges, arena)?;
+            kept[k] = minus(arena.in_use(), start);
+            // The arena's mark only grows, so this is the analysis' peak or an earlier, higher
+            // one: either way it has fit already.
+            peaks[k] = minus(arena.high_water(), start);
+            Ok::<_, SolveError>(a)
         };
-        let sizes = [t.sizes(), rot.sizes(), cert.sizes()];
-        // The analyses are done: only what follows them has to fit.
-        let fp = Footprint::new(d, n, opts, sizes, analyses, Req::EMPTY);
+        let t = analyse(Kind::Translational, 0, arena)?;
+        let holds_rot = opts.preconditioner == Preconditioner::RegularizedCholesky;
+        let rot = if holds_rot {
+            Some(analyse(Kind::Rotational, 1, arena)?)
+        } else {
+            None
+        };
+        let cert = analyse(Kind::Certificate, 2, arena)?;
+        // Not held (Jacobi or no preconditioner): the chordal initialization analyses L(G~rho) in
+        // its own scope; measure that analysis once here so that the fit below is exact.
+        let rot_sizes = match &rot {
+            Some(r) => r.sizes(),
+            None => in_scope!(arena, |s| {
+                let start = s.in_use();
+                let r = Analysis::new(Kind::Rotational, d, n, edges, &mut s)?;
+                kept[1] = minus(s.in_use(), start);
+                peaks[1] = minus(s.high_water(), start);
+                Ok(r.sizes())
+            })?,
+        };
+        let sizes = [t.sizes(), rot_sizes, cert.sizes()];
+        let fp = Footprint::new(d, n, opts, sizes, kept, peaks);
         let Some(r_top) = fp.fit(opts.r_max, avail, opts.memory_limit) else {
             return Err(out_of_memory(fp.total(opts.r0), avail));
         };
@@ -83,6 +107,7 @@ impl<'a, 'g> Persistent<'a, 'g> {
             lambda: arena.f64s(n * d * d)?,
             jacobi: arena.f64s(n)?,
             r_top,
+            rot_sizes,
         })
     }
 
@@ -90,7 +115,7 @@ impl<'a, 'g> Persistent<'a, 'g> {
     pub fn factor_sizes(&self) -> [FactorSizes; 3] {
         [
             self.dm.translational.sizes(),
-            self.rot.sizes(),
+            self.rot_sizes,
             self.cert.sizes(),
         ]
     }
@@ -110,7 +135,15 @@ impl<'a, 'g> Persistent<'a, 'g> {
         in_scope!(arena, |s| {
             match opts.init {
                 Initialization::Chordal => {
-                    let mut f = rot.factor(d, n, &mut s)?;
+                    let here;
+                    let analysis = match rot {
+                        Some(a) => a,
+                        None => {
+                            here = Analysis::new(Kind::Rotational, d, n, edges, &mut s)?;
+                            &here
+                        }
+                    };
+                    let mut f = analysis.factor(d, n, &mut s)?;
                     let r = s.f64s(n * d * d)?;
                     chordal_initialization(d, n, edges, &mut f, r)?;
                     // Y0 = [R; 0]: R is d x dn column-major, i.e. shape (d, d, n).
@@ -139,6 +172,13 @@ impl<'a, 'g> Persistent<'a, 'g> {
         })?;
         jacobi_diagonal(edges, self.jacobi);
         Ok(out)
+    }
+}
+
+fn minus(a: Req, b: Req) -> Req {
+    Req {
+        f64s: a.f64s.saturating_sub(b.f64s),
+        idx: a.idx.saturating_sub(b.idx),
     }
 }
 

@@ -1,0 +1,190 @@
+//! Memory by phase: the plan is the maximum over the solve's phases, the high-water mark of a run
+//! is exactly the plan's peak for the rank it reached, and an arena smaller than the plan shapes
+//! the staircase (it climbs only as high as fits) instead of failing half-way.
+
+use sesync_core::error::Buffer;
+use sesync_core::plan::Plan;
+use sesync_core::solver::{
+    solve, Initialization, Options, Phase, Preconditioner, Report, SolveError, Status,
+};
+use sesync_core::{Arena, Graph, Pose, Req};
+use sesync_std::solve::plan_graph;
+use sesync_std::{read_graph, LoadedGraph, ReadOptions};
+
+fn fixture(name: &str) -> LoadedGraph {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join("fixtures")
+        .join(name);
+    read_graph(path, &ReadOptions::default()).expect("fixture parses")
+}
+
+/// Solve in an arena of `f64s` + `idx` elements: (report or error, high-water mark).
+fn solve_in(
+    g: &Graph<'_>,
+    opts: &Options,
+    f64s: usize,
+    idx: usize,
+) -> (Result<Report, SolveError>, Req) {
+    let mut f = vec![0.0; f64s];
+    let mut i = vec![0u32; idx];
+    let mut arena = Arena::new(&mut f, &mut i);
+    let mut poses = vec![Pose::identity(g.d()); g.n()];
+    let mut edges = g.edges().to_vec();
+    let out = solve(g, opts, &mut arena, &mut edges, &mut poses, &mut []).map(|(r, _)| r);
+    (out, arena.high_water())
+}
+
+const FIXTURES: [&str; 4] = [
+    "cube3d_s4.g2o",
+    "grid2d_s8.g2o",
+    "cube3d_s6_lc03.g2o",
+    "grid2d_s16_lc03.g2o",
+];
+
+#[test]
+fn high_water_is_the_plans_peak_for_the_rank_reached() {
+    let preconditioners = [
+        Preconditioner::RegularizedCholesky,
+        Preconditioner::Jacobi,
+        Preconditioner::Identity,
+    ];
+    for name in FIXTURES {
+        let loaded = fixture(name);
+        let g = loaded.graph();
+        let d = g.d();
+        for p in preconditioners {
+            for init in [Initialization::Chordal, Initialization::Random(7)] {
+                for (r0, r_max) in [(d + 1, d + 1), (d + 1, 10), (5, 10)] {
+                    let opts = Options {
+                        preconditioner: p,
+                        init,
+                        r0,
+                        r_max,
+                        ..Options::default()
+                    };
+                    let plan = plan_graph(&g, &opts).unwrap();
+                    let (rep, hw) = solve_in(&g, &opts, plan.total.f64s, plan.total.idx);
+                    let rep = rep.unwrap();
+                    let case = format!("{name} {p:?} {init:?} r0 {r0} r_max {r_max}");
+                    assert_eq!(rep.max_rank, r_max, "{case}: the plan's arena holds r_max");
+                    assert_eq!(Some(hw), plan.expected_high_water(&rep), "{case}");
+                    assert!(
+                        hw.f64s <= plan.total.f64s && hw.idx <= plan.total.idx,
+                        "{case}"
+                    );
+                    // A staircase that ends at r_max peaks at the plan's total.
+                    if rep.rank == r_max && rep.status != Status::EigenSolverFailed {
+                        assert_eq!(hw, plan.total, "{case}");
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn the_plan_is_the_maximum_over_phases_not_their_sum() {
+    let loaded = fixture("cube3d_s6_lc03.g2o");
+    let g = loaded.graph();
+    let opts = Options::default();
+    let plan = plan_graph(&g, &opts).unwrap();
+    let fp = plan.footprint;
+    let phases = fp.phases(opts.r_max, opts.r_max, false);
+    let max = phases.iter().fold(Req::EMPTY, |m, (_, r)| m.or(*r));
+    assert_eq!(plan.total, plan.bookkeeping.and(max));
+    // Each phase holds the persistent part once; the sum of the phases would hold it five times.
+    let persistent = fp.persistent(opts.r_max);
+    let sum = [
+        fp.init(),
+        fp.optimize(10),
+        fp.verify(10),
+        fp.escape(9),
+        fp.round(),
+    ]
+    .iter()
+    .fold(persistent, |s, r| s.and(*r));
+    assert!(plan.total.bytes() < sum.bytes());
+    // The peak phase is the one that holds the most bytes; the two buffers (f64, index) each
+    // peak in some phase, so the total is at least that phase and at most their sum.
+    let peak = phases.iter().find(|(p, _)| *p == plan.peak_phase).unwrap();
+    assert!(phases.iter().all(|(_, r)| r.bytes() <= peak.1.bytes()));
+    assert!(plan.bookkeeping.and(peak.1).bytes() <= plan.total.bytes());
+    assert!(Phase::ALL.contains(&plan.peak_phase));
+    // Every buffer is sized for the rank in use: a plan up to r0 is smaller than one up to r_max.
+    let low = plan.by_rank[opts.r0];
+    assert!(
+        low.bytes() < plan.total.bytes(),
+        "{low:?} vs {:?}",
+        plan.total
+    );
+}
+
+#[test]
+fn a_smaller_arena_lowers_the_top_of_the_staircase() {
+    let loaded = fixture("cube3d_s6_lc03.g2o");
+    let g = loaded.graph();
+    let opts = Options {
+        r0: 4,
+        r_max: 10,
+        ..Options::default()
+    };
+    let plan: Plan = plan_graph(&g, &opts).unwrap();
+    for r in [4usize, 6, 8] {
+        // Exactly the plan for rank r: the staircase climbs to r and no further.
+        let need = plan.by_rank[r];
+        let (rep, hw) = solve_in(&g, &opts, need.f64s, need.idx);
+        let rep = rep.unwrap();
+        assert_eq!(rep.max_rank, r);
+        assert!(rep.rank <= r);
+        assert!(hw.f64s <= need.f64s && hw.idx <= need.idx);
+        assert_eq!(plan.fit(need, usize::MAX), Some(r));
+    }
+    // A memory limit below the arena does the same.
+    let limited = Options {
+        memory_limit: plan.by_rank[5].bytes(),
+        ..opts
+    };
+    let (rep, _) = solve_in(&g, &limited, plan.total.f64s, plan.total.idx);
+    assert_eq!(rep.unwrap().max_rank, 5);
+    // Below the plan for r0: a typed error up front, before any numeric work.
+    let short = plan.by_rank[4];
+    let (err, hw) = solve_in(&g, &opts, short.f64s - 1, short.idx);
+    match err {
+        Err(SolveError::OutOfMemory(e)) => {
+            assert_eq!(e.buffer, Buffer::F64);
+            assert_eq!(e.requested, short.f64s - plan.bookkeeping.f64s);
+        }
+        other => panic!("expected OutOfMemory, got {other:?}"),
+    }
+    // Only the symbolic analyses ran: no vector, no numeric factor was carved.
+    assert!(hw.f64s < short.f64s / 2, "{hw:?} of {short:?}");
+}
+
+#[test]
+fn a_staircase_stopped_by_memory_reports_max_rank_with_a_true_bound() {
+    // A random start at r0 = d = 3 on a cube needs escapes: with memory for rank 3 only, the
+    // staircase stops there with MaxRankReached and a loose but true bound.
+    let loaded = fixture("cube3d_s4.g2o");
+    let g = loaded.graph();
+    let opts = Options {
+        r0: 3,
+        r_max: 10,
+        init: Initialization::Random(11),
+        ..Options::default()
+    };
+    let plan = plan_graph(&g, &opts).unwrap();
+    let full = solve_in(&g, &opts, plan.total.f64s, plan.total.idx)
+        .0
+        .unwrap();
+    assert!(full.certified, "{full:?}");
+    let need = plan.by_rank[3];
+    let (rep, _) = solve_in(&g, &opts, need.f64s, need.idx);
+    let rep = rep.unwrap();
+    assert_eq!(rep.max_rank, 3);
+    if full.rank > 3 {
+        assert_eq!(rep.status, Status::MaxRankReached, "{rep:?}");
+        assert!(!rep.certified);
+        assert!(rep.lower_bound <= full.cost * (1.0 + 1e-9), "{rep:?}");
+    }
+}
