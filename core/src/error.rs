@@ -58,6 +58,8 @@ pub enum GraphError {
     NotRotation { edge: usize, error: f64 },
     /// Too many vertices for 32-bit indices or for the requested capacity.
     TooManyVertices { n: usize },
+    /// Two initial guesses with different values for one vertex (original id).
+    DuplicateVertex { vertex: u64 },
 }
 
 /// What was wrong with one line of a g2o file.
@@ -68,7 +70,7 @@ pub enum ParseErrorKind {
     LineTooLong { capacity: usize },
     /// The line is not valid UTF-8/ASCII.
     InvalidText,
-    /// A tag the reader does not know (e.g. `FIX`, landmark types), and skipping is off.
+    /// A tag the reader does not know (e.g. landmark types), and skipping is off.
     UnknownTag,
     /// Fewer fields than the tag needs.
     MissingField { index: u8 },
@@ -82,7 +84,9 @@ pub enum ParseErrorKind {
     SelfLoop { vertex: u64 },
     /// A 2D tag in a 3D file or the other way round.
     MixedDimension { file_d: u8, line_d: u8 },
-    /// The information matrix is not symmetric positive definite.
+    /// A block of the information matrix that the model uses is not positive definite: the 2x2
+    /// translational block or I33 in 2D, the translational or the rotational 3x3 block in 3D. (The
+    /// coupling between them is not used; an indefinite whole matrix is only a warning.)
     InformationNotPositiveDefinite,
     /// A zero or non-finite quaternion.
     BadQuaternion,

@@ -259,11 +259,19 @@ impl<'a> GraphStorage<'a> {
     }
 
     /// Record an initial guess for original id `id` (registers the vertex).
+    ///
+    /// A second guess for the same id must equal the first ([`GraphError::DuplicateVertex`]
+    /// otherwise). Without pose storage guesses are dropped unread, so nothing is compared.
     pub fn set_pose(&mut self, d: u8, id: u64, pose: Pose) -> Result<(), GraphError> {
         self.set_dimension(d)?;
         let k = self.vertex(id)? as usize;
         if let Some(p) = self.poses.get_mut(k) {
-            *p = Some(pose);
+            match p {
+                Some(old) if *old != pose => {
+                    return Err(GraphError::DuplicateVertex { vertex: id });
+                }
+                _ => *p = Some(pose),
+            }
         }
         Ok(())
     }

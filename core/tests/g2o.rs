@@ -4,9 +4,9 @@ use core::convert::Infallible;
 
 use embedded_io::{ErrorType, Read, Write};
 use sesync_core::g2o::{
-    edge_weights_2d, edge_weights_3d, quaternion_to_rotation, read_g2o, rotation_to_quaternion,
-    write_edge, write_g2o, write_vertex, ReadOptions, ReadSummary, WriteError,
-    DEFAULT_LINE_CAPACITY,
+    edge_information_2d, edge_information_3d, edge_weights_2d, edge_weights_3d,
+    quaternion_to_rotation, read_g2o, rotation_to_quaternion, write_edge, write_g2o, write_vertex,
+    LineWarnings, ReadOptions, ReadSummary, WriteError, DEFAULT_LINE_CAPACITY,
 };
 use sesync_core::graph::id_table_len;
 use sesync_core::{Edge, GraphStorage, ParseError, ParseErrorKind, Pose};
@@ -148,9 +148,10 @@ fn hand_checked_weights_2d() {
     let (kappa, tau) = edge_weights_2d(&[50.0, 0.0, 0.5, 50.0, -0.5, 25.0]).unwrap();
     assert_eq!(kappa, 25.0);
     assert!(rel(tau, 50.0) < 1e-15, "{tau}");
+    // Coupling that makes the whole matrix indefinite is not used, so it is accepted.
     assert_eq!(
         edge_weights_2d(&[1.0, 0.0, 2.0, 1.0, 0.0, 1.0]),
-        Err(ParseErrorKind::InformationNotPositiveDefinite)
+        Ok((1.0, 1.0))
     );
 }
 
@@ -170,13 +171,142 @@ fn hand_checked_weights_3d() {
     let (kappa, tau) = edge_weights_3d(&info).unwrap();
     assert!(rel(kappa, 18.0 / 19.0) < 1e-15, "{kappa}");
     assert!(rel(tau, 12.0 / 7.0) < 1e-15, "{tau}");
-    // Same blocks, but a coupling so strong that the 6x6 matrix is indefinite.
-    let mut bad = info;
-    bad[3] = 5.0;
-    assert_eq!(
-        edge_weights_3d(&bad),
-        Err(ParseErrorKind::InformationNotPositiveDefinite)
+    // Same blocks, but a coupling so strong that the 6x6 matrix is indefinite: same weights.
+    let mut coupled = info;
+    coupled[3] = 5.0;
+    assert_eq!(edge_weights_3d(&coupled), edge_weights_3d(&info));
+}
+
+/// Upper triangle (21 entries, row by row) of the 6x6 matrix [[T, C], [C^T, R]].
+fn upper_6x6(t: [[f64; 3]; 3], c: [[f64; 3]; 3], r: [[f64; 3]; 3]) -> [f64; 21] {
+    let mut full = [[0.0; 6]; 6];
+    for a in 0..3 {
+        for b in 0..3 {
+            full[a][b] = t[a][b];
+            full[a][b + 3] = c[a][b];
+            full[b + 3][a] = c[a][b];
+            full[a + 3][b + 3] = r[a][b];
+        }
+    }
+    let mut out = [0.0; 21];
+    let mut k = 0;
+    for (a, row) in full.iter().enumerate() {
+        for &x in &row[a..] {
+            out[k] = x;
+            k += 1;
+        }
+    }
+    out
+}
+
+const DIAG3: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+
+#[test]
+fn positive_definite_used_blocks_with_indefinite_coupling_are_accepted_and_flagged() {
+    // 3D: T = R = I and C = 2 I: both blocks PD, but [[I, 2I], [2I, I]] has eigenvalue -1.
+    let two = [[2.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 2.0]];
+    let w = edge_information_3d(&upper_6x6(DIAG3, two, DIAG3)).unwrap();
+    assert!(w.indefinite_coupling);
+    // kappa = 3 / (2 tr I) = 1/2, tau = 3 / tr I = 1: the coupling changes nothing.
+    assert_eq!((w.kappa, w.tau), (0.5, 1.0));
+    let plain = edge_information_3d(&upper_6x6(DIAG3, [[0.0; 3]; 3], DIAG3)).unwrap();
+    assert!(!plain.indefinite_coupling);
+    assert_eq!((plain.kappa, plain.tau), (w.kappa, w.tau));
+    // A single off-diagonal coupling entry just past definiteness (|c| > 1 with unit blocks).
+    let mut c = [[0.0; 3]; 3];
+    c[2][0] = 1.0 + 1e-9;
+    assert!(
+        edge_information_3d(&upper_6x6(DIAG3, c, DIAG3))
+            .unwrap()
+            .indefinite_coupling
     );
+    c[2][0] = 1.0 - 1e-9;
+    assert!(
+        !edge_information_3d(&upper_6x6(DIAG3, c, DIAG3))
+            .unwrap()
+            .indefinite_coupling
+    );
+    // 2D: T = I, I33 = 1, I13 = 2: indefinite as a whole.
+    let w = edge_information_2d(&[1.0, 0.0, 2.0, 1.0, 0.0, 1.0]).unwrap();
+    assert!(w.indefinite_coupling);
+    assert_eq!((w.kappa, w.tau), (1.0, 1.0));
+    let w = edge_information_2d(&[1.0, 0.0, 0.5, 1.0, 0.5, 1.0]).unwrap();
+    assert!(!w.indefinite_coupling);
+}
+
+#[test]
+fn an_indefinite_or_non_finite_used_block_is_rejected() {
+    let not_pd = Err(ParseErrorKind::InformationNotPositiveDefinite);
+    // Indefinite translational block [[1, 2], [2, 1]] in 3D, with zero coupling.
+    let mut t = DIAG3;
+    t[0][1] = 2.0;
+    t[1][0] = 2.0;
+    let zero = [[0.0; 3]; 3];
+    assert_eq!(edge_information_3d(&upper_6x6(t, zero, DIAG3)), not_pd);
+    // Indefinite rotational block.
+    assert_eq!(edge_information_3d(&upper_6x6(DIAG3, zero, t)), not_pd);
+    // Singular (PSD, not PD) rotational block.
+    let mut r = DIAG3;
+    r[2][2] = 0.0;
+    assert_eq!(edge_information_3d(&upper_6x6(DIAG3, zero, r)), not_pd);
+    // A non-finite entry anywhere, even in the unused coupling.
+    let mut c = zero;
+    c[1][2] = f64::NAN;
+    assert_eq!(edge_information_3d(&upper_6x6(DIAG3, c, DIAG3)), not_pd);
+    c[1][2] = f64::INFINITY;
+    assert_eq!(edge_information_3d(&upper_6x6(DIAG3, c, DIAG3)), not_pd);
+    // 2D: indefinite translational block, non-positive I33, a NaN coupling.
+    assert_eq!(edge_information_2d(&[1.0, 2.0, 0.0, 1.0, 0.0, 1.0]), not_pd);
+    assert_eq!(edge_information_2d(&[1.0, 0.0, 0.0, 1.0, 0.0, 0.0]), not_pd);
+    assert_eq!(
+        edge_information_2d(&[1.0, 0.0, 0.0, 1.0, 0.0, -3.0]),
+        not_pd
+    );
+    assert_eq!(
+        edge_information_2d(&[1.0, 0.0, f64::NAN, 1.0, 0.0, 1.0]),
+        not_pd
+    );
+}
+
+#[test]
+fn reader_counts_coupling_warnings_and_ignored_tags_with_first_line() {
+    let text = "VERTEX_SE2 0 0 0 0\n\
+        EDGE_SE2 0 1 1 0 0 1 0 0 1 0 1\n\
+        FIX 0\n\
+        EDGE_SE2 1 2 1 0 0 1 0 2 1 0 1\n\
+        EDGE_SE2 2 0 1 0 0 1 0 0 1 -3 1\n\
+        FIX 1 2\n";
+    let g = load(text);
+    assert_eq!(g.edges.len(), 3);
+    let s = g.summary;
+    assert_eq!(
+        s.indefinite_coupling,
+        LineWarnings {
+            count: 2,
+            first_line: 4
+        }
+    );
+    assert_eq!(
+        s.ignored_tags,
+        LineWarnings {
+            count: 2,
+            first_line: 3
+        }
+    );
+    assert_eq!((s.warnings(), s.first_warning_line()), (4, 3));
+    assert_eq!(s.skipped, 0);
+    // The coupled edges carry the weights of their blocks alone.
+    assert_eq!((g.edges[1].kappa, g.edges[1].tau), (1.0, 1.0));
+    // FIX takes ids only.
+    for (bad, kind) in [
+        ("FIX", ParseErrorKind::MissingField { index: 1 }),
+        ("FIX 0 x", ParseErrorKind::BadNumber { index: 2 }),
+        ("FIX -1", ParseErrorKind::BadNumber { index: 1 }),
+    ] {
+        let input = format!("EDGE_SE2 0 1 1 0 0 1 0 0 1 0 1\n{bad}\n");
+        let err = load_from(input.as_bytes(), 128, &ReadOptions::default()).unwrap_err();
+        assert_eq!(err, ParseError { line: 2, kind }, "{bad}");
+    }
 }
 
 #[test]
@@ -194,8 +324,10 @@ fn reads_small_2d_graph() {
             blank: 0,
             comments: 0,
             skipped: 0,
+            ..ReadSummary::default()
         }
     );
+    assert_eq!(g.summary.warnings(), 0);
     let e = &g.edges[0];
     assert_eq!((e.i, e.j), (0, 1));
     assert_eq!(e.t[..2], [1.5, -0.25]);
@@ -273,16 +405,18 @@ fn crlf_tabs_comments_and_spaces_are_equivalent() {
 fn unknown_tags_fail_or_are_counted() {
     let text = "VERTEX_SE2 0 0 0 0\nFIX 0\nVERTEX_XY 5 1 2\nEDGE_SE2 0 1 1 0 0 1 0 0 1 0 1\n\
         EDGE_SE2_XY 1 5 1 2 1 0 1\n# done\n";
+    // FIX is a standard tag that does not change the model: skipped, a warning; VERTEX_XY is not.
     let err = load_from(text.as_bytes(), 128, &ReadOptions::default()).unwrap_err();
     assert_eq!(
         err,
         ParseError {
-            line: 2,
+            line: 3,
             kind: ParseErrorKind::UnknownTag
         }
     );
     let g = load_from(text.as_bytes(), 128, &ReadOptions { skip_unknown: true }).unwrap();
-    assert_eq!(g.summary.skipped, 3);
+    assert_eq!(g.summary.skipped, 2);
+    assert_eq!(g.summary.ignored_tags.count, 1);
     assert_eq!(g.summary.comments, 1);
     assert_eq!(g.summary.lines, 6);
     assert_eq!(g.edges.len(), 1);

@@ -264,17 +264,24 @@ fn cases() -> Vec<Case> {
             1,
             K::InformationNotPositiveDefinite,
         ),
+        // The coupling is not used (an indefinite whole matrix is a warning), the blocks are.
         case(
-            "2D coupling too strong",
-            with(E2, &[(8, "1.5")]),
+            "3D indefinite rotational block",
+            with(E3, &[(26, "2")]),
             1,
             K::InformationNotPositiveDefinite,
         ),
         case(
-            "3D coupling too strong",
-            with(E3, &[(13, "2")]),
+            "3D indefinite translational block",
+            with(E3, &[(11, "1.5")]),
             1,
             K::InformationNotPositiveDefinite,
+        ),
+        case(
+            "NaN in the unused coupling",
+            with(E3, &[(13, "nan")]),
+            1,
+            K::NonFinite { index: 13 },
         ),
         case(
             "3D negative rotation diagonal",
@@ -318,7 +325,24 @@ fn cases() -> Vec<Case> {
             K::BadQuaternion,
         ),
         // Tags and dimensions.
-        case("FIX", two(E2, "FIX 0"), 2, K::UnknownTag),
+        case(
+            "FIX without id",
+            two(E2, "FIX"),
+            2,
+            K::MissingField { index: 1 },
+        ),
+        case(
+            "FIX of a non-id",
+            two(E2, "FIX 0 a"),
+            2,
+            K::BadNumber { index: 2 },
+        ),
+        case(
+            "2D prior",
+            two(E2, "EDGE_SE2_PRIOR 0 1 0 0 1 0 0 1 0 1"),
+            2,
+            K::UnknownTag,
+        ),
         case(
             "landmark vertex",
             two(V2, "VERTEX_XY 5 1 2"),
@@ -370,6 +394,12 @@ fn cases() -> Vec<Case> {
                 file_d: 2,
                 line_d: 3,
             },
+        ),
+        case(
+            "vertex defined twice with different values",
+            format!("{E2}\n{V2}\n{}\n", with(V2, &[(3, "0.5")])),
+            3,
+            K::Graph(GraphError::DuplicateVertex { vertex: 0 }),
         ),
         // Text and buffers.
         case(
@@ -517,19 +547,49 @@ fn invalid_utf8_is_reported_as_text_error() {
 #[test]
 fn skipping_unknown_tags_reads_the_rest() {
     let input = format!("FIX 0\n{E2}\nVERTEX_XY 7 1 2\nEDGE_SE2_XY 1 7 1 2 1 0 1\n{V2}\n");
+    // FIX is recognized and skipped (a warning); the landmark tags are unknown.
     let strict = parse(input.as_bytes(), &ReadOptions::default(), 128, 4, 4);
     assert_eq!(
         strict,
         Err(ParseError {
-            line: 1,
+            line: 3,
             kind: K::UnknownTag
         })
     );
     let opts = ReadOptions { skip_unknown: true };
     assert_eq!(parse(input.as_bytes(), &opts, 128, 4, 4), Ok((2, 1)));
     let loaded = read_graph_from_bytes(input.as_bytes(), &opts).unwrap();
-    assert_eq!(loaded.summary().skipped, 3);
+    assert_eq!(loaded.summary().skipped, 2);
+    assert_eq!(loaded.summary().ignored_tags.count, 1);
+    assert_eq!(loaded.summary().warnings(), 1);
     assert_eq!((loaded.n(), loaded.m()), (2, 1));
+}
+
+#[test]
+fn indefinite_coupling_and_repeated_identical_vertices_are_accepted() {
+    let input = format!(
+        "{V3}\n{V3}\n{E3}\n{}\n{}\n",
+        with(E3, &[(13, "2")]),
+        with(E3, &[(1, "1"), (2, "2"), (15, "-3")])
+    );
+    assert_eq!(
+        parse(input.as_bytes(), &ReadOptions::default(), 256, 4, 4),
+        Ok((3, 3))
+    );
+    let loaded = read_graph_from_bytes(input.as_bytes(), &ReadOptions::default()).unwrap();
+    let s = loaded.summary();
+    assert_eq!(
+        (
+            s.indefinite_coupling.count,
+            s.indefinite_coupling.first_line
+        ),
+        (2, 4)
+    );
+    assert_eq!(s.warnings(), 2);
+    // The coupled edges get the weights of their blocks alone (identity blocks: kappa 1/2, tau 1).
+    for e in loaded.graph().edges() {
+        assert_eq!((e.kappa, e.tau), (0.5, 1.0));
+    }
 }
 
 /// Fails after handing out `ok` bytes.

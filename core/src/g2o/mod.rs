@@ -12,7 +12,8 @@ mod rotation;
 mod writer;
 
 pub use reader::{
-    edge_weights_2d, edge_weights_3d, parse_line, read_g2o, ReadOptions, ReadSummary,
+    edge_information_2d, edge_information_3d, edge_weights_2d, edge_weights_3d, parse_line,
+    read_g2o, EdgeInformation, LineWarnings, ReadOptions, ReadSummary,
 };
 pub use rotation::{quaternion_to_rotation, rotation_2d, rotation_to_quaternion};
 pub use writer::{write_edge, write_g2o, write_vertex, WriteError};
@@ -31,3 +32,16 @@ pub const TAG_EDGE_SE3: &str = "EDGE_SE3:QUAT";
 pub const TAG_VERTEX_SE2: &str = "VERTEX_SE2";
 /// Tag of a 3D initial guess with a quaternion.
 pub const TAG_VERTEX_SE3: &str = "VERTEX_SE3:QUAT";
+/// Tag of a gauge fix, `FIX id [id ...]`: SE-Sync's gauge is free, so it is checked and skipped.
+pub const TAG_FIX: &str = "FIX";
+
+/// Standard g2o tags that do not change the SE-Sync model: recognized and skipped (counted in
+/// [`ReadSummary::ignored_tags`]) without [`ReadOptions::skip_unknown`]. `FIX` (a gauge fix; its ids
+/// are checked), `ROBOTLASER1` (raw laser data attached to a pose), `PARAMS_SE3OFFSET` (a sensor
+/// offset, used only by `*_OFFSET` edges, which stay unknown tags). Any other tag is unknown.
+pub const IGNORED_TAGS: &[&str] = &[TAG_FIX, "ROBOTLASER1", "PARAMS_SE3OFFSET"];
+
+/// Whether a line's first token is one of [`IGNORED_TAGS`] (for hosts that pre-scan files).
+pub fn is_ignored_tag(tag: &[u8]) -> bool {
+    IGNORED_TAGS.iter().any(|t| t.as_bytes() == tag)
+}

@@ -6,7 +6,7 @@ use core::str::SplitAsciiWhitespace;
 use embedded_io::Read;
 
 use super::rotation::{quaternion_to_rotation, rotation_2d};
-use super::{TAG_EDGE_SE2, TAG_EDGE_SE3, TAG_VERTEX_SE2, TAG_VERTEX_SE3};
+use super::{IGNORED_TAGS, TAG_EDGE_SE2, TAG_EDGE_SE3, TAG_FIX, TAG_VERTEX_SE2, TAG_VERTEX_SE3};
 use crate::error::{ParseError, ParseErrorKind, Weight};
 use crate::graph::{GraphStorage, Pose};
 
@@ -18,7 +18,32 @@ pub struct ReadOptions {
     pub skip_unknown: bool,
 }
 
+/// How many lines raised one kind of warning, and the first of them.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct LineWarnings {
+    /// Lines that raised it.
+    pub count: usize,
+    /// 1-based number of the first such line (0 while `count` is 0).
+    pub first_line: usize,
+}
+
+impl LineWarnings {
+    /// Count line `line`.
+    pub fn record(&mut self, line: usize) {
+        if self.count == 0 {
+            self.first_line = line;
+        }
+        self.count += 1;
+    }
+}
+
 /// What the reader saw, line by line; lets a host report what was ignored.
+///
+/// Warnings are inputs that were accepted although they carry something the model does not use:
+/// [`ReadSummary::indefinite_coupling`] and [`ReadSummary::ignored_tags`] (see
+/// [`ReadSummary::warnings`]). Lines skipped on request ([`ReadOptions::skip_unknown`]) are counted
+/// in `skipped`, not as warnings.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct ReadSummary {
@@ -34,6 +59,32 @@ pub struct ReadSummary {
     pub comments: usize,
     /// Lines with an unknown tag, skipped because [`ReadOptions::skip_unknown`] was set.
     pub skipped: usize,
+    /// Edges accepted although their whole information matrix is not positive definite: the
+    /// blocks the model uses (see [`edge_information_2d`], [`edge_information_3d`]) are, and the
+    /// rotation-translation coupling, which SE-Sync does not use, makes the whole matrix indefinite.
+    pub indefinite_coupling: LineWarnings,
+    /// Lines with a standard g2o tag that does not change the model ([`IGNORED_TAGS`], e.g. `FIX`),
+    /// skipped whatever [`ReadOptions::skip_unknown`] says.
+    pub ignored_tags: LineWarnings,
+}
+
+impl ReadSummary {
+    /// All warnings: edges with indefinite coupling plus ignored standard tags.
+    pub fn warnings(&self) -> usize {
+        self.indefinite_coupling.count + self.ignored_tags.count
+    }
+
+    /// The first line that raised a warning (0: none).
+    pub fn first_warning_line(&self) -> usize {
+        match (
+            self.indefinite_coupling.first_line,
+            self.ignored_tags.first_line,
+        ) {
+            (0, b) => b,
+            (a, 0) => a,
+            (a, b) => a.min(b),
+        }
+    }
 }
 
 /// Read a whole g2o stream into `storage`, using `buf` as the only line buffer.
@@ -161,6 +212,15 @@ pub fn parse_line(
         TAG_EDGE_SE3 => (3, true),
         TAG_VERTEX_SE2 => (2, false),
         TAG_VERTEX_SE3 => (3, false),
+        TAG_FIX => {
+            fix(&mut tokens)?;
+            summary.ignored_tags.record(summary.lines);
+            return Ok(());
+        }
+        _ if IGNORED_TAGS.contains(&tag) => {
+            summary.ignored_tags.record(summary.lines);
+            return Ok(());
+        }
         _ if opts.skip_unknown => {
             summary.skipped += 1;
             return Ok(());
@@ -171,16 +231,32 @@ pub fn parse_line(
     if file_d != 0 && file_d != line_d {
         return Err(ParseErrorKind::MixedDimension { file_d, line_d });
     }
-    match (line_d, is_edge) {
+    let coupling = match (line_d, is_edge) {
         (2, true) => edge_2d(&mut tokens, storage)?,
         (3, true) => edge_3d(&mut tokens, storage)?,
         (2, false) => vertex_2d(&mut tokens, storage)?,
         _ => vertex_3d(&mut tokens, storage)?,
+    };
+    if coupling {
+        summary.indefinite_coupling.record(summary.lines);
     }
     if is_edge {
         summary.edges += 1;
     } else {
         summary.vertices += 1;
+    }
+    Ok(())
+}
+
+/// `FIX id [id ...]`: the gauge is free in SE-Sync, so the ids are only checked to be ids.
+fn fix(tokens: &mut SplitAsciiWhitespace<'_>) -> Result<(), ParseErrorKind> {
+    let mut k = 0;
+    for s in tokens {
+        id(s, k)?;
+        k += 1;
+    }
+    if k == 0 {
+        return Err(ParseErrorKind::MissingField { index: 1 });
     }
     Ok(())
 }
@@ -242,11 +318,11 @@ fn nums<const N: usize, const M: usize>(
     Ok(out)
 }
 
-/// `EDGE_SE2 i j dx dy dtheta I11 I12 I13 I22 I23 I33`.
+/// `EDGE_SE2 i j dx dy dtheta I11 I12 I13 I22 I23 I33`; `Ok(true)` when the coupling is indefinite.
 fn edge_2d(
     tokens: &mut SplitAsciiWhitespace<'_>,
     storage: &mut GraphStorage<'_>,
-) -> Result<(), ParseErrorKind> {
+) -> Result<bool, ParseErrorKind> {
     let f = fields::<11>(tokens)?;
     let a = id(f[0], 0)?;
     let b = id(f[1], 1)?;
@@ -255,17 +331,27 @@ fn edge_2d(
     }
     let v: [f64; 9] = nums(&f, 2)?;
     let info = [v[3], v[4], v[5], v[6], v[7], v[8]];
-    let (kappa, tau) = edge_weights_2d(&info)?;
+    let w = edge_information_2d(&info)?;
     storage
-        .push_edge(2, a, b, rotation_2d(v[2]), [v[0], v[1], 0.0], kappa, tau)
-        .map_err(ParseErrorKind::Graph)
+        .push_edge(
+            2,
+            a,
+            b,
+            rotation_2d(v[2]),
+            [v[0], v[1], 0.0],
+            w.kappa,
+            w.tau,
+        )
+        .map_err(ParseErrorKind::Graph)?;
+    Ok(w.indefinite_coupling)
 }
 
-/// `EDGE_SE3:QUAT i j tx ty tz qx qy qz qw` + 21 information entries.
+/// `EDGE_SE3:QUAT i j tx ty tz qx qy qz qw` + 21 information entries; `Ok(true)` when the
+/// coupling is indefinite.
 fn edge_3d(
     tokens: &mut SplitAsciiWhitespace<'_>,
     storage: &mut GraphStorage<'_>,
-) -> Result<(), ParseErrorKind> {
+) -> Result<bool, ParseErrorKind> {
     let f = fields::<30>(tokens)?;
     let a = id(f[0], 0)?;
     let b = id(f[1], 1)?;
@@ -276,17 +362,18 @@ fn edge_3d(
     let q: [f64; 4] = nums(&f, 5)?;
     let info: [f64; 21] = nums(&f, 9)?;
     let r = quaternion_to_rotation(q).ok_or(ParseErrorKind::BadQuaternion)?;
-    let (kappa, tau) = edge_weights_3d(&info)?;
+    let w = edge_information_3d(&info)?;
     storage
-        .push_edge(3, a, b, r, t, kappa, tau)
-        .map_err(ParseErrorKind::Graph)
+        .push_edge(3, a, b, r, t, w.kappa, w.tau)
+        .map_err(ParseErrorKind::Graph)?;
+    Ok(w.indefinite_coupling)
 }
 
 /// `VERTEX_SE2 id x y theta`.
 fn vertex_2d(
     tokens: &mut SplitAsciiWhitespace<'_>,
     storage: &mut GraphStorage<'_>,
-) -> Result<(), ParseErrorKind> {
+) -> Result<bool, ParseErrorKind> {
     let f = fields::<4>(tokens)?;
     let v = id(f[0], 0)?;
     let p: [f64; 3] = nums(&f, 1)?;
@@ -294,14 +381,17 @@ fn vertex_2d(
         r: rotation_2d(p[2]),
         t: [p[0], p[1], 0.0],
     };
-    storage.set_pose(2, v, pose).map_err(ParseErrorKind::Graph)
+    storage
+        .set_pose(2, v, pose)
+        .map_err(ParseErrorKind::Graph)?;
+    Ok(false)
 }
 
 /// `VERTEX_SE3:QUAT id x y z qx qy qz qw`.
 fn vertex_3d(
     tokens: &mut SplitAsciiWhitespace<'_>,
     storage: &mut GraphStorage<'_>,
-) -> Result<(), ParseErrorKind> {
+) -> Result<bool, ParseErrorKind> {
     let f = fields::<8>(tokens)?;
     let v = id(f[0], 0)?;
     let t: [f64; 3] = nums(&f, 1)?;
@@ -309,7 +399,8 @@ fn vertex_3d(
     let r = quaternion_to_rotation(q).ok_or(ParseErrorKind::BadQuaternion)?;
     storage
         .set_pose(3, v, Pose { r, t })
-        .map_err(ParseErrorKind::Graph)
+        .map_err(ParseErrorKind::Graph)?;
+    Ok(false)
 }
 
 /// Lower Cholesky factor of a symmetric matrix, `None` unless every pivot is positive and finite.
@@ -381,26 +472,64 @@ fn weight(value: f64, weight: Weight) -> Result<f64, ParseErrorKind> {
     }
 }
 
-/// (kappa, tau) from `I11 I12 I13 I22 I23 I33`: kappa = I33, tau = 2 / tr(inv [[I11,I12],[I12,I22]]).
-///
-/// The whole 3x3 information matrix must be positive definite first.
-pub fn edge_weights_2d(info: &[f64; 6]) -> Result<(f64, f64), ParseErrorKind> {
-    let [i11, i12, i13, i22, i23, i33] = *info;
-    let full = [[i11, i12, i13], [i12, i22, i23], [i13, i23, i33]];
-    cholesky(&full).ok_or(ParseErrorKind::InformationNotPositiveDefinite)?;
-    let lt =
-        cholesky::<2>(&block(&full, 0)).ok_or(ParseErrorKind::InformationNotPositiveDefinite)?;
-    let kappa = weight(i33, Weight::Kappa)?;
-    let tau = weight(2.0 / trace_inverse(&lt), Weight::Tau)?;
-    Ok((kappa, tau))
+/// The SE-Sync weights of one edge and what the reader noticed about the unused entries.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct EdgeInformation {
+    /// Rotational concentration kappa (from the rotational block).
+    pub kappa: f64,
+    /// Translational precision tau (from the translational block).
+    pub tau: f64,
+    /// The used blocks are positive definite but the whole matrix is not: the rotation-translation
+    /// coupling, which SE-Sync ignores, makes it indefinite (or singular).
+    pub indefinite_coupling: bool,
 }
 
-/// (kappa, tau) from the 21-entry upper triangle of the 6x6 information (translation first):
-/// kappa = 3 / (2 tr(inv rotational block)), tau = 3 / tr(inv translational block).
+/// Weights of a 2D edge from `I11 I12 I13 I22 I23 I33`: kappa = I33, tau = 2 / tr(inv T) with
+/// T = [[I11, I12], [I12, I22]].
 ///
-/// The whole 6x6 information matrix must be positive definite first.
+/// Only what the model uses is validated: T must be positive definite and I33 positive
+/// ([`ParseErrorKind::InformationNotPositiveDefinite`] otherwise), and both weights positive and
+/// finite ([`ParseErrorKind::BadWeight`]). The coupling I13, I23 is not used; when it makes the
+/// whole 3x3 matrix indefinite the edge is still accepted, with `indefinite_coupling` set.
+pub fn edge_information_2d(info: &[f64; 6]) -> Result<EdgeInformation, ParseErrorKind> {
+    let [i11, i12, i13, i22, i23, i33] = *info;
+    if info.iter().any(|x| !x.is_finite()) {
+        return Err(ParseErrorKind::InformationNotPositiveDefinite);
+    }
+    let full = [[i11, i12, i13], [i12, i22, i23], [i13, i23, i33]];
+    let lt =
+        cholesky::<2>(&block(&full, 0)).ok_or(ParseErrorKind::InformationNotPositiveDefinite)?;
+    if i33 <= 0.0 {
+        return Err(ParseErrorKind::InformationNotPositiveDefinite);
+    }
+    let kappa = weight(i33, Weight::Kappa)?;
+    let tau = weight(2.0 / trace_inverse(&lt), Weight::Tau)?;
+    Ok(EdgeInformation {
+        kappa,
+        tau,
+        indefinite_coupling: cholesky(&full).is_none(),
+    })
+}
+
+/// (kappa, tau) of [`edge_information_2d`].
+pub fn edge_weights_2d(info: &[f64; 6]) -> Result<(f64, f64), ParseErrorKind> {
+    edge_information_2d(info).map(|w| (w.kappa, w.tau))
+}
+
+/// Weights of a 3D edge from the 21-entry upper triangle of the 6x6 information (translation
+/// first): kappa = 3 / (2 tr(inv R)), tau = 3 / tr(inv T), with T the translational and R the
+/// rotational 3x3 diagonal block.
+///
+/// Only what the model uses is validated: T and R must be positive definite
+/// ([`ParseErrorKind::InformationNotPositiveDefinite`] otherwise) and both weights positive and
+/// finite ([`ParseErrorKind::BadWeight`]). The off-diagonal 3x3 coupling block is not used; when it
+/// makes the whole 6x6 matrix indefinite the edge is still accepted, with `indefinite_coupling` set.
 #[allow(clippy::needless_range_loop)] // r, c < 6.
-pub fn edge_weights_3d(info: &[f64; 21]) -> Result<(f64, f64), ParseErrorKind> {
+pub fn edge_information_3d(info: &[f64; 21]) -> Result<EdgeInformation, ParseErrorKind> {
+    if info.iter().any(|x| !x.is_finite()) {
+        return Err(ParseErrorKind::InformationNotPositiveDefinite);
+    }
     let mut full = [[0.0; 6]; 6];
     let mut entries = info.iter();
     for r in 0..6 {
@@ -410,12 +539,20 @@ pub fn edge_weights_3d(info: &[f64; 21]) -> Result<(f64, f64), ParseErrorKind> {
             full[c][r] = x;
         }
     }
-    cholesky(&full).ok_or(ParseErrorKind::InformationNotPositiveDefinite)?;
     let lt =
         cholesky::<3>(&block(&full, 0)).ok_or(ParseErrorKind::InformationNotPositiveDefinite)?;
     let lr =
         cholesky::<3>(&block(&full, 3)).ok_or(ParseErrorKind::InformationNotPositiveDefinite)?;
     let kappa = weight(3.0 / (2.0 * trace_inverse(&lr)), Weight::Kappa)?;
     let tau = weight(3.0 / trace_inverse(&lt), Weight::Tau)?;
-    Ok((kappa, tau))
+    Ok(EdgeInformation {
+        kappa,
+        tau,
+        indefinite_coupling: cholesky(&full).is_none(),
+    })
+}
+
+/// (kappa, tau) of [`edge_information_3d`].
+pub fn edge_weights_3d(info: &[f64; 21]) -> Result<(f64, f64), ParseErrorKind> {
+    edge_information_3d(info).map(|w| (w.kappa, w.tau))
 }
