@@ -2,7 +2,6 @@
 //! Laplacian and the explicit certificate matrix of every dataset. Prints a table; asserts
 //! nnz(L) ours <= 1.3 nnz(L) faer. Timings are printed only.
 
-use std::path::PathBuf;
 use std::time::Instant;
 
 use faer::dyn_stack::{MemBuffer, MemStack};
@@ -15,20 +14,13 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Par, Side};
 use sesync_core::sparse::{CscRef, NumericCholesky, SymbolicCholesky};
 use sesync_core::workspace::{Arena, Req};
+use sesync_tests::{datasets_dir, g2o_files, skip_unless_ci};
 
 /// Largest accepted ratio nnz(L) ours / nnz(L) faer.
 const MAX_RATIO: f64 = 1.3;
 
 /// Timed runs per measurement (the best is printed).
 const REPEAT: usize = 3;
-
-/// The datasets directory, from `SESYNC_DATASETS` or `<workspace root>/../shared/datasets`.
-fn datasets_dir() -> PathBuf {
-    match std::env::var_os("SESYNC_DATASETS") {
-        Some(p) => PathBuf::from(p),
-        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/datasets"),
-    }
-}
 
 /// Vertex count, dimension d, and edges as dense index pairs (ids mapped in sorted order).
 fn read_edges(text: &str) -> (usize, usize, Vec<(usize, usize)>) {
@@ -251,18 +243,12 @@ fn measure(name: String, pattern: Upper) -> Row {
 
 #[test]
 fn fill_within_ratio_of_faer() {
-    let dir = datasets_dir();
-    let Ok(entries) = std::fs::read_dir(&dir) else {
-        println!("skipped: no datasets directory at {}", dir.display());
+    let Some(dir) = datasets_dir() else {
         return;
     };
-    let mut files: Vec<PathBuf> = entries
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "g2o"))
-        .collect();
-    files.sort();
+    let files = g2o_files(&dir);
     if files.is_empty() {
-        println!("skipped: no .g2o files in {}", dir.display());
+        skip_unless_ci(&format!("no .g2o files in {}", dir.display()));
         return;
     }
     let mut rows = Vec::new();

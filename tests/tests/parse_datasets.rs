@@ -110,7 +110,6 @@ fn check_edge(g: &Graph<'_>, k: usize, line: &str) {
 #[test]
 fn every_dataset_parses_with_reference_sizes_and_weights() {
     let Some(dir) = datasets_dir() else {
-        eprintln!("skipping: no datasets directory (set SESYNC_DATASETS)");
         return;
     };
     let refs = references(&dir);
@@ -163,7 +162,6 @@ fn every_dataset_parses_with_reference_sizes_and_weights() {
 #[test]
 fn csail_first_edge_by_hand() {
     let Some(dir) = datasets_dir() else {
-        eprintln!("skipping: no datasets directory (set SESYNC_DATASETS)");
         return;
     };
     let loaded = read_graph(dir.join("CSAIL.g2o"), &ReadOptions::default()).unwrap();
@@ -183,7 +181,6 @@ fn csail_first_edge_by_hand() {
 #[test]
 fn datasets_survive_a_write_read_round_trip() {
     let Some(dir) = datasets_dir() else {
-        eprintln!("skipping: no datasets directory (set SESYNC_DATASETS)");
         return;
     };
     for name in [
