@@ -11,7 +11,6 @@ use sesync_tests::datasets_dir;
 #[test]
 fn datasets_are_solved_and_match_reference_values() {
     let Some(dir) = datasets_dir() else {
-        println!("SKIP: datasets directory not found (set SESYNC_DATASETS)");
         return;
     };
     let tsv = std::fs::read_to_string(dir.join("reference.tsv")).expect("reference.tsv");
@@ -41,27 +40,27 @@ fn datasets_are_solved_and_match_reference_values() {
             r.status
         );
         assert!(r.lower_bound <= r.cost);
-        // The reference values carry about 1e-6 of their own slack (tinyGrid3D: our certified
-        // estimate is 1.1e-6 below F*); agreement to 2e-6 relative either way, and never worse
-        // than the reference by more than 1e-6.
-        if file == "parking-garage.g2o" {
-            // Our value (1.2625244) is 3.1e-5 above the README's F* (1.26248547) while our proven
-            // lower bound (1.262522) is above it too; the paper's Table 1 gives 1.263 (to 4
-            // significant figures), which ours matches and the README's does not. Reported as an
-            // open discrepancy in the README; checked here against the paper.
-            assert!(
-                (r.cost - 1.263).abs() < 0.0005,
-                "{file}: cost {} vs the paper's 1.263",
-                r.cost
-            );
-        } else {
-            assert!(
-                rel_diff.abs() <= 2e-6,
-                "{file}: cost {} vs F* {f_star}",
-                r.cost
-            );
-            assert!(rel_diff <= 1e-6, "{file}: worse than the reference");
-        }
+        // F* (reference.tsv) is the best known explicit objective, attained by estimates that are
+        // certified to the same tolerance as ours: our cost agrees with it to 1e-6 relative and is
+        // never below it by more than our certified gap, and our lower bound (a bound on the
+        // optimum, which F* attains or exceeds) is not above it. F* is printed to 10 significant
+        // digits: 1e-9 relative of slack for that.
+        assert!(
+            rel_diff.abs() <= 1e-6,
+            "{file}: cost {} vs F* {f_star}: relative difference {rel_diff:.2e}",
+            r.cost
+        );
+        let gap = r.cost - r.lower_bound;
+        assert!(
+            f_star - r.cost <= gap + 1e-9 * f_star,
+            "{file}: cost {} below F* {f_star} by more than the certified gap {gap:e}",
+            r.cost
+        );
+        assert!(
+            r.lower_bound <= f_star * (1.0 + 1e-9),
+            "{file}: lower bound {} above F* {f_star}, which is a feasible value",
+            r.lower_bound
+        );
         assert!(
             r.certified,
             "{file}: not certified ({:?}, gap {:e})",
