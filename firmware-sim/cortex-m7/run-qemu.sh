@@ -54,10 +54,37 @@ fi
 echo "cortex-m7: $(arm-none-eabi-objdump -d "$ELF" | grep -c '\.f64') f64 FPU instructions, no soft-float f64 arithmetic"
 arm-none-eabi-size "$ELF"
 
+LOG="$CRATE/target/qemu.log"
 status=0
 timeout 300 qemu-system-arm -cpu cortex-m7 -machine mps2-an500 -nographic \
-    -semihosting-config enable=on,target=native -kernel "$ELF" </dev/null || status=$?
+    -semihosting-config enable=on,target=native -kernel "$ELF" </dev/null | tee "$LOG" || status=$?
 if ((status != 0)); then
     echo "cortex-m7: image exited with status $status (1 = failed step, panic or HardFault; 124 = timeout)" >&2
+    exit "$status"
 fi
-exit "$status"
+
+# Host == target: the same graphs solved on the host print the same lines (status, cost to the
+# last bit, RAM). Built with rustup's toolchain, not Debian's.
+if command -v rustup >/dev/null; then
+    host=$(cd "$CRATE/../.." && env -u RUSTC -u RUSTC_BOOTSTRAP cargo +stable run -q --release -p firmware-sim -- image)
+    if ! diff <(grep '^graph ' "$LOG") <(grep '^graph ' <<<"$host"); then
+        echo "cortex-m7: the image's results differ from the host's (above)" >&2
+        exit 1
+    fi
+    echo "cortex-m7: host == target for $(grep -c '^graph ' "$LOG") graphs (status, cost bit for bit, RAM)"
+    # The image's arena and buffers are the plan's, exactly.
+    need=$(grep '^# arena_words=' <<<"$host")
+    have="# arena_words=$(sed -n 's/^pub const ARENA_WORDS: usize = \([0-9_]*\);/\1/p' "$CRATE/src/main.rs" | tr -d _)"
+    have+=" max_n=$(sed -n 's/^const MAX_N: usize = \([0-9_]*\);/\1/p' "$CRATE/src/main.rs" | tr -d _)"
+    have+=" max_m=$(sed -n 's/^const MAX_M: usize = \([0-9_]*\);/\1/p' "$CRATE/src/main.rs" | tr -d _)"
+    if [[ "$need" != "$have" ]]; then
+        echo "cortex-m7: src/main.rs reserves '$have' but the plan needs '$need'" >&2
+        exit 1
+    fi
+    echo "cortex-m7: arena and graph buffers = the plan ($need)"
+fi
+ram=$(sed -n 's/^ram total=\([0-9]*\) .*/\1/p' "$LOG")
+if [[ -z "$ram" ]] || ((ram > 524288)); then
+    echo "cortex-m7: total RAM ${ram:-?} bytes is over 512 KiB" >&2
+    exit 1
+fi

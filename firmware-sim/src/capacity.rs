@@ -9,7 +9,7 @@
 
 use serde::Serialize;
 use sesync_core::plan::Plan;
-use sesync_core::solver::Options;
+use sesync_core::solver::{Options, Preconditioner};
 use sesync_core::{Arena, Edge, Graph, Pose, Req};
 use sesync_std::gen::lattice_point;
 use sesync_std::solve::describe_solve_error;
@@ -102,13 +102,50 @@ pub fn synthetic_edges(d: usize, n: usize, m: usize) -> Result<Vec<Edge>, String
     Ok(edges)
 }
 
+/// Which solver options a plan is for: host or firmware defaults, with overrides.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Choice {
+    /// Start from [`Options::firmware`] instead of [`Options::default`].
+    pub firmware: bool,
+    /// First staircase rank.
+    pub r0: Option<usize>,
+    /// Largest staircase rank.
+    pub r_max: Option<usize>,
+    /// Preconditioner.
+    pub preconditioner: Option<Preconditioner>,
+}
+
+impl Choice {
+    /// Host defaults with this r_max (r0 lowered to it when larger).
+    #[cfg(test)]
+    pub fn host(r_max: usize) -> Choice {
+        Choice {
+            r_max: Some(r_max),
+            ..Choice::default()
+        }
+    }
+
+    /// The options for dimension d.
+    pub fn options(&self, d: usize) -> Options {
+        let base = if self.firmware {
+            Options::firmware(d)
+        } else {
+            Options::default()
+        };
+        let r_max = self.r_max.unwrap_or(base.r_max);
+        let r0 = self.r0.unwrap_or(if self.firmware { base.r0 } else { R0 });
+        Options {
+            r_max,
+            r0: r0.min(r_max),
+            preconditioner: self.preconditioner.unwrap_or(base.preconditioner),
+            ..base
+        }
+    }
+}
+
 /// The plan of a graph and the scratch its computation needs.
-pub fn plan_graph(graph: &Graph<'_>, r_max: usize) -> Result<(Plan, Req), String> {
-    let opts = Options {
-        r_max,
-        r0: R0.min(r_max),
-        ..Options::default()
-    };
+pub fn plan_graph(graph: &Graph<'_>, choice: &Choice) -> Result<(Plan, Req), String> {
+    let opts = choice.options(graph.d());
     let scratch = Plan::scratch_req(graph.d(), graph.n(), graph.m());
     let mut f = vec![0.0f64; scratch.f64s];
     let mut i = vec![0u32; scratch.idx];
@@ -120,7 +157,7 @@ pub fn plan_graph(graph: &Graph<'_>, r_max: usize) -> Result<(Plan, Req), String
 }
 
 /// Memory needed by one graph.
-#[derive(Clone, Copy, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize)]
 pub struct Estimate {
     /// Dimension.
     pub d: usize,
@@ -130,8 +167,18 @@ pub struct Estimate {
     pub edges: usize,
     /// Connected components.
     pub components: usize,
+    /// First staircase rank.
+    pub r0: usize,
     /// Largest staircase rank planned for.
     pub r_max: usize,
+    /// Preconditioner planned for.
+    pub preconditioner: String,
+    /// The phase that holds the most (of the largest component).
+    pub peak_phase: String,
+    /// Bytes held in each phase (largest component, bookkeeping included, staircase up to r_max).
+    pub phases: Vec<(String, usize)>,
+    /// Arena bytes when the staircase may climb to rank r, for r = r0 ..= r_max.
+    pub arena_by_rank: Vec<(usize, usize)>,
     /// Arena bytes: the larger of planning scratch and solve, in one split buffer.
     pub arena_bytes: usize,
     /// The solve's requirement.
@@ -157,8 +204,24 @@ pub struct Estimate {
 }
 
 /// The memory estimate of a graph.
-pub fn estimate(graph: &Graph<'_>, r_max: usize) -> Result<Estimate, String> {
-    let (plan, scratch) = plan_graph(graph, r_max)?;
+pub fn estimate(graph: &Graph<'_>, choice: &Choice) -> Result<Estimate, String> {
+    let (plan, scratch) = plan_graph(graph, choice)?;
+    let opts = choice.options(graph.d());
+    let (r0, r_max) = (opts.r0, opts.r_max);
+    let fp = plan.footprint;
+    let phases = fp
+        .phases(r_max, r_max, false)
+        .iter()
+        .map(|(p, r)| (p.name().to_string(), plan.bookkeeping.and(*r).bytes()))
+        .collect();
+    let arena_by_rank = (r0..=r_max)
+        .map(|r| {
+            (
+                r,
+                arena_bytes_for(plan.by_rank[r]).max(arena_bytes_for(scratch)),
+            )
+        })
+        .collect();
     let edge = std::mem::size_of::<Edge>();
     let arena_bytes = arena_bytes_for(plan.total).max(arena_bytes_for(scratch));
     let vertex_storage_bytes = graph.n() * 8 + sesync_core::graph::id_table_len(graph.n()) * 4;
@@ -167,7 +230,12 @@ pub fn estimate(graph: &Graph<'_>, r_max: usize) -> Result<Estimate, String> {
         poses: graph.n(),
         edges: graph.m(),
         components: plan.components,
+        r0,
         r_max,
+        preconditioner: format!("{:?}", opts.preconditioner),
+        peak_phase: plan.peak_phase.name().to_string(),
+        phases,
+        arena_by_rank,
         arena_bytes,
         solve_f64s: plan.total.f64s,
         solve_indices: plan.total.idx,
@@ -192,10 +260,15 @@ pub fn estimate(graph: &Graph<'_>, r_max: usize) -> Result<Estimate, String> {
 }
 
 /// The estimate for the synthetic lattice graph of `n` poses and about `m` edges.
-pub fn estimate_synthetic(d: usize, n: usize, m: usize, r_max: usize) -> Result<Estimate, String> {
+pub fn estimate_synthetic(
+    d: usize,
+    n: usize,
+    m: usize,
+    choice: &Choice,
+) -> Result<Estimate, String> {
     let edges = synthetic_edges(d, n, m)?;
     let g = Graph::new(d, n, &edges, &[], &[]).map_err(|e| format!("synthetic graph: {e}"))?;
-    estimate(&g, r_max)
+    estimate(&g, choice)
 }
 
 /// Edges for `n` poses at `ratio` edges per pose.
@@ -209,9 +282,9 @@ pub fn largest_fitting(
     d: usize,
     ratio: f64,
     arena: usize,
-    r_max: usize,
+    choice: &Choice,
 ) -> Result<Option<Estimate>, String> {
-    let at = |n: usize| estimate_synthetic(d, n, edges_for(n, ratio), r_max);
+    let at = |n: usize| estimate_synthetic(d, n, edges_for(n, ratio), choice);
     let first = at(2)?;
     if first.arena_bytes > arena {
         return Ok(None);
@@ -265,8 +338,10 @@ mod tests {
 
     #[test]
     fn largest_fitting_fits_and_the_next_does_not() {
-        let e = estimate_synthetic(2, 300, 330, 10).unwrap();
-        let best = largest_fitting(2, 1.1, e.arena_bytes, 10).unwrap().unwrap();
+        let e = estimate_synthetic(2, 300, 330, &Choice::host(10)).unwrap();
+        let best = largest_fitting(2, 1.1, e.arena_bytes, &Choice::host(10))
+            .unwrap()
+            .unwrap();
         assert!(best.arena_bytes <= e.arena_bytes);
         assert!(best.poses >= 250, "{best:?}");
     }

@@ -41,7 +41,7 @@ impl Fixture {
 /// relaxation is not exact for the seeds tried (3, 6, 7: SDP solutions of rank 3-4, gaps 0.5-7%),
 /// nor the 10^3 cube's with seed 3 (gap 4.5e-5), so those fixtures use lower noise or another
 /// seed: every fixture must certify.
-pub const FIXTURES: [Fixture; 6] = [
+pub const FIXTURES: [Fixture; 8] = [
     Fixture {
         name: "cube3d_s4",
         d: 3,
@@ -95,6 +95,26 @@ pub const FIXTURES: [Fixture; 6] = [
         kappa: 100.0,
         tau: 200.0,
         seed: 7,
+    },
+    // The Cortex-M7 image's graphs: the generator's defaults (the paper's noise), seeds whose
+    // relaxation is exact at rank d + 1 (firmware-sim/cortex-m7).
+    Fixture {
+        name: "cube3d_s6",
+        d: 3,
+        side: 6,
+        p_lc: 0.1,
+        kappa: 16.67,
+        tau: 75.0,
+        seed: 1,
+    },
+    Fixture {
+        name: "grid2d_s19",
+        d: 2,
+        side: 19,
+        p_lc: 0.1,
+        kappa: 16.67,
+        tau: 75.0,
+        seed: 0,
     },
 ];
 

@@ -18,6 +18,7 @@ mod budget;
 mod capacity;
 mod firmware;
 mod fixtures;
+mod image;
 mod report;
 mod source;
 mod stack;
@@ -28,6 +29,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::{Args, Parser, Subcommand};
+use sesync_core::solver::Preconditioner;
 
 #[global_allocator]
 static ALLOC: alloc_count::CountingAlloc = alloc_count::CountingAlloc;
@@ -61,6 +63,9 @@ enum Command {
     Plan(PlanArgs),
     /// Regenerate the fixture graphs with the cube generator.
     GenFixtures(GenArgs),
+    /// The lines the Cortex-M7 image must print for its embedded graphs (solved here on the host),
+    /// and the arena it must reserve.
+    Image,
 }
 
 #[derive(Args, Debug, Clone, Default)]
@@ -105,12 +110,43 @@ struct PlanArgs {
     /// An arena size in bytes: does the graph fit, and what is the largest graph that does?
     #[arg(long)]
     arena: Option<usize>,
-    /// Largest staircase rank.
-    #[arg(long, default_value_t = 10)]
-    r_max: usize,
+    /// Plan for the firmware defaults (sesync_core::solver::Options::firmware: r0 = d + 1,
+    /// Jacobi preconditioner) instead of the host defaults.
+    #[arg(long)]
+    firmware: bool,
+    /// First staircase rank (default: 5 on the host, d + 1 with --firmware).
+    #[arg(long)]
+    r0: Option<usize>,
+    /// Largest staircase rank (default 10).
+    #[arg(long)]
+    r_max: Option<usize>,
+    /// Preconditioner: cholesky, jacobi or identity (default: cholesky on the host, jacobi with
+    /// --firmware).
+    #[arg(long, value_parser = parse_preconditioner)]
+    preconditioner: Option<Preconditioner>,
     /// Print JSON.
     #[arg(long)]
     json: bool,
+}
+
+fn parse_preconditioner(s: &str) -> Result<Preconditioner, String> {
+    match s {
+        "cholesky" => Ok(Preconditioner::RegularizedCholesky),
+        "jacobi" => Ok(Preconditioner::Jacobi),
+        "identity" => Ok(Preconditioner::Identity),
+        _ => Err(format!("{s}: expected cholesky, jacobi or identity")),
+    }
+}
+
+impl PlanArgs {
+    fn choice(&self) -> capacity::Choice {
+        capacity::Choice {
+            firmware: self.firmware,
+            r0: self.r0,
+            r_max: self.r_max,
+            preconditioner: self.preconditioner,
+        }
+    }
 }
 
 #[derive(Args, Debug)]
@@ -130,6 +166,15 @@ fn main() -> ExitCode {
         Some(Command::Run(a)) => run(&a),
         Some(Command::Plan(a)) => plan(&a),
         Some(Command::GenFixtures(a)) => gen_fixtures(&a),
+        Some(Command::Image) => image::expected()
+            .map(|(lines, needs)| {
+                let note = format!(
+                    "# arena_words={} max_n={} max_m={}\n",
+                    needs.arena_words, needs.max_n, needs.max_m
+                );
+                (lines + &note, 0)
+            })
+            .map_err(Setup),
     };
     match result {
         Ok((text, code)) => {
@@ -278,8 +323,8 @@ fn estimate_text(e: &capacity::Estimate, exact: bool) -> String {
         "estimate"
     };
     s += &format!(
-        "d = {}, poses = {}, edges = {}, components = {}, r_max = {} ({kind})\n",
-        e.d, e.poses, e.edges, e.components, e.r_max
+        "d = {}, poses = {}, edges = {}, components = {}, r0 = {}, r_max = {}, {} ({kind})\n",
+        e.d, e.poses, e.edges, e.components, e.r0, e.r_max, e.preconditioner
     );
     s += &format!(
         "  arena (workspace)   {}\n      solve: {} f64 + {} indices; planning scratch: {} f64 + {} indices (same arena, before the solve)\n",
@@ -298,6 +343,23 @@ fn estimate_text(e: &capacity::Estimate, exact: bool) -> String {
         bytes_h(e.line_bytes)
     );
     s += &format!("  total static RAM    {}\n", bytes_h(e.total_bytes));
+    s += &format!(
+        "  by phase (arena, largest component, staircase up to r_max; peak: {}):\n",
+        e.peak_phase
+    );
+    for (name, bytes) in &e.phases {
+        let mark = if *name == e.peak_phase {
+            "  <- peak"
+        } else {
+            ""
+        };
+        s += &format!("      {name:<10} {bytes:>12}{mark}\n");
+    }
+    s += "  arena by top rank of the staircase:";
+    for (r, bytes) in &e.arena_by_rank {
+        s += &format!(" r{r} {bytes}");
+    }
+    s += "\n";
     s
 }
 
@@ -313,7 +375,7 @@ fn plan(a: &PlanArgs) -> Result<(String, u8), Setup> {
         let loaded = sesync_std::read_graph(path, &sesync_std::ReadOptions::default())
             .map_err(|e| Setup(e.to_string()))?;
         let g = loaded.graph();
-        let e = capacity::estimate(&g, a.r_max).map_err(Setup)?;
+        let e = capacity::estimate(&g, &a.choice()).map_err(Setup)?;
         out += &format!("Capacity plan for {}\n", path.display());
         out += &estimate_text(&e, true);
         let ratio = a
@@ -339,7 +401,7 @@ fn plan(a: &PlanArgs) -> Result<(String, u8), Setup> {
         let e = match a.poses {
             Some(n) => {
                 let m = a.edges.unwrap_or_else(|| capacity::edges_for(n, ratio));
-                let e = capacity::estimate_synthetic(d, n, m, a.r_max).map_err(Setup)?;
+                let e = capacity::estimate_synthetic(d, n, m, &a.choice()).map_err(Setup)?;
                 out += SYNTHETIC_NOTE;
                 if e.edges < m {
                     out += &format!(
@@ -377,8 +439,25 @@ fn plan(a: &PlanArgs) -> Result<(String, u8), Setup> {
                 }
             );
             json.insert("fits".into(), serde_json::Value::Bool(fits));
+            // The staircase climbs only as high as the arena holds: which top rank fits.
+            let top = e
+                .arena_by_rank
+                .iter()
+                .rev()
+                .find(|(_, b)| *b <= arena)
+                .map(|(r, _)| *r);
+            out += &match top {
+                Some(r) => format!(
+                    "  --arena {arena}: the staircase can climb to rank {r} (r_max that fits)\n"
+                ),
+                None => format!("  --arena {arena}: not even rank {} fits\n", e.r0),
+            };
+            json.insert(
+                "fits_r_max".into(),
+                top.map_or(serde_json::Value::Null, |r| r.into()),
+            );
         }
-        let best = capacity::largest_fitting(d, ratio, arena, a.r_max).map_err(Setup)?;
+        let best = capacity::largest_fitting(d, ratio, arena, &a.choice()).map_err(Setup)?;
         match &best {
             Some(b) => {
                 out += &format!(

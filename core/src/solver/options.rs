@@ -78,6 +78,20 @@ impl Default for Options {
 }
 
 impl Options {
+    /// Defaults for firmware, from the measurements in the README ("Linking into firmware"): the
+    /// staircase starts at r0 = d + 1 (every fixture and dataset certifies there, and each rank
+    /// less is one d n vector less in eight buffers), and the Jacobi preconditioner, which needs
+    /// no factor while optimizing (15-25% less memory on cube-shaped graphs, at 2-5 times the
+    /// Hessian products; on long trajectories far more, so hosts keep the Cholesky default).
+    /// The staircase still climbs up to r_max = 10 where the arena holds it.
+    pub fn firmware(d: usize) -> Options {
+        Options {
+            r0: d + 1,
+            preconditioner: Preconditioner::Jacobi,
+            ..Options::default()
+        }
+    }
+
     /// The suboptimality gap within which an estimate of cost `cost` counts as certified.
     pub fn allowed_gap(&self, cost: f64) -> f64 {
         (self.gap_tol * libm::fabs(cost)).max(self.gap_abs_tol)

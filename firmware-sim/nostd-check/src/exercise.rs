@@ -1,6 +1,7 @@
 //! Calls into `sesync-core` shared by the two check programs: `nostd-check` (x86_64 Linux) includes
 //! this file as a module, and `cortex-m7` includes it with `#[path = ...]`. Only `core` is used, all
-//! memory is on the stack, and inputs go through `black_box` so the calls are not folded away.
+//! memory is on the stack (kept small: the Cortex-M7 image shares 512 KiB with its static arena),
+//! and inputs go through `black_box` so the calls are not folded away.
 //!
 //! Extend it as the core grows (g2o reader, sparse Cholesky, ...): add a step, check its result, and
 //! give its failure its own `Failure` value.
@@ -13,9 +14,9 @@ use sesync_core::solver::{solve, Options};
 use sesync_core::workspace::{Arena, Req};
 
 /// f64 elements of the solve's workspace (the plan must fit; it is checked).
-const SOLVE_F64: usize = 6144;
+const SOLVE_F64: usize = 1536;
 /// Index elements of the solve's workspace.
-const SOLVE_IDX: usize = 3072;
+const SOLVE_IDX: usize = 1024;
 
 /// Vertex capacity of the test graph.
 const N: usize = 8;
@@ -168,8 +169,8 @@ pub fn run() -> Result<Report, Failure> {
     };
     let mut edge_scratch = [Edge::ZERO; M];
     let plan = {
-        let mut sf = [0f64; 2048];
-        let mut si = [0u32; 2048];
+        let mut sf = [0f64; 64];
+        let mut si = [0u32; 1536];
         let mut scratch = Arena::new(&mut sf, &mut si);
         Plan::compute(&graph, &opts, &mut scratch, &mut edge_scratch).map_err(|_| Failure::Plan)?
     };
