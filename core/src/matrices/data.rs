@@ -197,7 +197,8 @@ impl<'a, 'g> DataMatrices<'a, 'g> {
 
 /// Objective (11) of poses (R column-major d x dn blocks, t n x d row-major), edge by edge.
 pub fn objective(d: usize, edges: &[Edge], rot: &[f64], t: &[f64]) -> f64 {
-    let mut total = 0.0;
+    // Neumaier-compensated sum over the edges: long trajectories add thousands of small terms.
+    let (mut total, mut carry) = (0.0f64, 0.0f64);
     for e in edges {
         let (i, j) = (e.i as usize, e.j as usize);
         let ri = &rot[i * d * d..(i + 1) * d * d];
@@ -223,7 +224,14 @@ pub fn objective(d: usize, edges: &[Edge], rot: &[f64], t: &[f64]) -> f64 {
             let diff = t[j * d + a] - t[i * d + a] - s;
             tr_term += diff * diff;
         }
-        total += e.kappa * rot_term + e.tau * tr_term;
+        let term = e.kappa * rot_term + e.tau * tr_term;
+        let sum = total + term;
+        carry += if libm::fabs(total) >= libm::fabs(term) {
+            (total - sum) + term
+        } else {
+            (term - sum) + total
+        };
+        total = sum;
     }
-    total
+    total + carry
 }

@@ -11,7 +11,7 @@
 //! - optimize(r): the preconditioner factor (Cholesky only) and the trust region's 7 r d n vectors;
 //! - verify(r): Y Q~ (r d n), then the certificate factor;
 //! - escape(r): the preconditioner factor, the eigen-solver's blocks, and two (r + 1) d n points;
-//! - round: rotations, translations and the rounded cost's Y Q~ (d d n each at most).
+//! - round: rotations and translations (the cost is summed edge by edge).
 
 use super::{Initialization, Options, Preconditioner};
 use crate::certificate::eig_req;
@@ -218,7 +218,7 @@ impl Footprint {
     /// Rounding and translations.
     pub fn round(&self) -> Req {
         let (d, n) = (self.d, self.n);
-        Req::f64s(n * d * d + n * d).and(self.point(d))
+        Req::f64s(n * d * d + n * d)
     }
 
     /// The peak of each phase (persistent part included; Analysis as measured) for a solve that

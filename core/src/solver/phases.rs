@@ -6,8 +6,8 @@ use super::bounds::Certificate;
 use super::{Preconditioner, SolveError};
 use crate::certificate::{min_eigenpair, test_shift, EigScratch, ShiftTest};
 use crate::graph::Edge;
-use crate::matrices::{Analysis, DataMatrices, Factor};
-use crate::problem::{factor_preconditioner, Clock, Problem, SeSync};
+use crate::matrices::{objective, Analysis, DataMatrices, Factor};
+use crate::problem::{factor_preconditioner, Clock, SeSync};
 use crate::rounding::round_solution;
 use crate::staircase::{escape_saddle, evaluate, usable_curvature, Escape, Levels, StairOptions};
 use crate::stiefel::Shape;
@@ -81,8 +81,9 @@ impl<'a, 'g> Phases<'_, 'a, 'g> {
         })
     }
 
-    /// Round Y to rotations (Algorithm 2), recover their translations (20), and evaluate the
-    /// rounded cost F(Q~ R^T R); `write` receives rotations (d x dn) and translations (n x d).
+    /// Round Y to rotations (Algorithm 2), recover their translations (20), and evaluate Problem 1
+    /// on that estimate, edge by edge (the cost reported is the returned estimate's, not a trace
+    /// identity); `write` receives rotations (d x dn) and translations (n x d).
     /// Returns (numerical rank of Y, cost).
     pub fn round(
         &mut self,
@@ -91,33 +92,17 @@ impl<'a, 'g> Phases<'_, 'a, 'g> {
         write: &mut dyn FnMut(&[f64], &[f64]),
     ) -> Result<(usize, f64), SolveError> {
         let (d, n) = (shape.d, shape.n);
-        let Phases {
-            arena,
-            dm,
-            jacobi,
-            kind,
-            clock,
-            deadline_us,
-            ..
-        } = self;
+        let Phases { arena, dm, .. } = self;
         in_scope!(arena, |s| {
             let rot = s.f64s(n * d * d)?;
             let trans = s.f64s(n * d)?;
-            let rank_d = Shape { r: d, d, n };
-            let buf = s.f64s(rank_d.len())?;
             let spectrum =
                 round_solution(&y[..shape.len()], shape, rot).map_err(OptError::Dense)?;
             recover_translations(dm, rot, trans)?;
-            let mut problem = SeSync {
-                dm,
-                precond: None,
-                kind: *kind,
-                jacobi,
-                clock: &mut **clock,
-                deadline_us: *deadline_us,
-            };
-            // The rounded rotations as a rank-d point.
-            let cost = problem.cost(&rot[..rank_d.len()], rank_d, buf)?;
+            let cost = objective(d, dm.edges, rot, trans);
+            if !cost.is_finite() {
+                return Err(OptError::NonFinite.into());
+            }
             write(rot, trans);
             Ok((spectrum.rank(1e-6), cost))
         })
