@@ -3,6 +3,8 @@
 //! README defines them, its own compensated sum), on the estimate as written to g2o (`-o`), equals
 //! `cost` to 1e-12 relative on every dataset and fixture.
 
+#![allow(clippy::needless_range_loop)]
+
 use std::collections::HashMap;
 use std::path::Path;
 
