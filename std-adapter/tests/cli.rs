@@ -18,14 +18,15 @@ fn sesync(args: &[&std::ffi::OsStr]) -> Output {
         .unwrap()
 }
 
-/// Two components: a triangle 0-1-2 and an edge 10-11; one unknown tag, a comment and a blank line.
+/// Two components: a triangle 0-1-2 and an edge 10-11; one unknown tag (a landmark), a comment
+/// and a blank line.
 const VALID: &str = "\
 # test graph
 VERTEX_SE2 0 0 0 0
 EDGE_SE2 0 1 1 0 0 4 1 0 2 0 7
 EDGE_SE2 1 2 1 0 0 10 0 0 10 0 100
 
-FIX 0
+VERTEX_XY 7 1 2
 EDGE_SE2 2 0 1 0 0 10 0 0 10 0 100
 EDGE_SE2 10 11 1 0 0 10 0 0 10 0 3
 ";
@@ -71,7 +72,7 @@ fn info_text_and_unknown_tag_without_skip() {
     assert!(text.contains("edges: 4\n"), "{text}");
     assert!(text.contains("connected components: 2\n"), "{text}");
     assert!(text.contains("1 skipped unknown"), "{text}");
-    // Without --skip-unknown the FIX line is an error on line 6.
+    // Without --skip-unknown the landmark line is an error on line 6.
     let out = sesync(&["info".as_ref(), file.as_os_str()]);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8(out.stderr).unwrap();

@@ -327,6 +327,8 @@ fn info_shows_the_plan_a_solve_allocates() {
         serde_json::from_str(&ok(&run(&["solve", p(&f), "--json"], &[]))).unwrap();
     let bytes = info["plan_bytes"]["host_defaults"].as_u64().unwrap();
     assert_eq!(bytes, solve["workspace_bytes"].as_u64().unwrap());
+    let firmware = info["plan_bytes"]["firmware_defaults"].as_u64().unwrap();
+    assert!(firmware > 0 && firmware != bytes, "{info}");
     let text = ok(&run(&["info", p(&f)], &[]));
     assert!(
         text.contains(&format!(
@@ -334,6 +336,9 @@ fn info_shows_the_plan_a_solve_allocates() {
         )),
         "{text}"
     );
+    assert!(text.contains(&format!(
+        "workspace plan: {firmware} bytes (firmware defaults, r_max 10)"
+    )));
 }
 
 /// A Matrix Market file as a dense matrix (symmetric files are expanded by sprs).

@@ -238,8 +238,11 @@ fn info(args: &InfoArgs) -> Result<String, String> {
         .map_err(|e| format!("{}: {e}", args.file.display()))?;
     let ((kappa_min, kappa_max), (tau_min, tau_max)) = g.weight_ranges();
     let s = loaded.summary();
-    // The arena a solve needs, one column per option set (firmware defaults go here too).
-    let columns: [(&str, Options); 1] = [("host_defaults", Options::default())];
+    // The arena a solve needs, one column per option set.
+    let columns = [
+        ("host_defaults", Options::default()),
+        ("firmware_defaults", Options::firmware(g.d())),
+    ];
     let mut plans = Vec::new();
     for (label, opts) in &columns {
         let plan = sesync_std::solve::plan_graph(&g, opts)
@@ -258,6 +261,7 @@ fn info(args: &InfoArgs) -> Result<String, String> {
             "tau_min": tau_min,
             "tau_max": tau_max,
             "skipped": s.skipped,
+            "ignored_tags": s.ignored_tags.count,
             "blank_lines": s.blank,
             "comment_lines": s.comments,
             "vertex_lines": s.vertices,
@@ -288,7 +292,7 @@ fn info(args: &InfoArgs) -> Result<String, String> {
              kappa: {} .. {}\n\
              tau: {} .. {}\n\
              initial guess: {}\n\
-             lines: {} ({} vertex, {} blank, {} comment, {} skipped unknown)\n\
+             lines: {} ({} vertex, {} blank, {} comment, {} skipped unknown, {} ignored tags)\n\
              {}",
             args.file.display(),
             g.d(),
@@ -309,6 +313,7 @@ fn info(args: &InfoArgs) -> Result<String, String> {
             s.blank,
             s.comments,
             s.skipped,
+            s.ignored_tags.count,
             plan_lines,
         ))
     }
