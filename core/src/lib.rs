@@ -4,6 +4,48 @@
 //! (all memory sized up front) -> `matrices` (the data matrices of Section 4.1) -> [`sparse`]
 //! (preallocated sparse Cholesky) -> `stiefel` (the manifold of Section 5.1) -> `trust_region` ->
 //! `staircase` -> `certificate` -> `rounding` -> `translations`, all driven by `solver`.
+//!
+//! # Example: a firmware-style solve
+//!
+//! Fixed buffers for the graph, the g2o stream through the core's reader, a plan, one arena of
+//! exactly the plan's size, the solve, and the certificate (as the Cortex-M7 image does, with
+//! `static` buffers instead of these arrays):
+//!
+//! ```
+//! use sesync_core::g2o::{read_g2o, ReadOptions, DEFAULT_LINE_CAPACITY};
+//! use sesync_core::graph::{id_table_len, Edge, GraphStorage, Pose};
+//! use sesync_core::plan::Plan;
+//! use sesync_core::solver::{solve, Options, Status};
+//! use sesync_core::Arena;
+//!
+//! const N: usize = 64; // vertex capacity
+//! const M: usize = 80; // edge capacity
+//! let bytes: &[u8] = include_bytes!("../../fixtures/grid2d_s8.g2o");
+//! let (mut edges, mut ids) = ([Edge::ZERO; M], [0u64; N]);
+//! let mut table = [0u32; id_table_len(N)];
+//! let mut line = [0u8; DEFAULT_LINE_CAPACITY];
+//! let mut storage = GraphStorage::new(&mut edges, &mut ids, &mut [], &mut table).unwrap();
+//! read_g2o(bytes, &mut line, &mut storage, &ReadOptions::default()).unwrap();
+//! let graph = storage.finish().unwrap();
+//!
+//! // Firmware defaults; the staircase climbs only as high as the arena holds.
+//! let opts = Options { r_max: 3, ..Options::firmware(graph.d()) };
+//! // The plan, in scratch (on a target: the same static arena, before the solve).
+//! let need = Plan::scratch_req(graph.d(), graph.n(), graph.m());
+//! let (mut sf, mut si) = (vec![0.0; need.f64s], vec![0u32; need.idx]);
+//! let plan = Plan::compute(&graph, &opts, &mut Arena::new(&mut sf, &mut si), &mut []).unwrap();
+//! // An arena of exactly the plan (a `static` sized from `firmware-sim plan` on a target).
+//! let (mut f, mut i) = (vec![0.0; plan.total.f64s], vec![0u32; plan.total.idx]);
+//! let mut arena = Arena::new(&mut f, &mut i);
+//! let mut poses = [Pose::IDENTITY; N];
+//! let (report, _) = solve(&graph, &opts, &mut arena, &mut [], &mut poses, &mut []).unwrap();
+//!
+//! // The certificate: proven globally optimal within the gap it allows, with a true bound.
+//! assert_eq!(report.status, Status::GloballyOptimal);
+//! assert!(report.certified && report.lower_bound <= report.cost);
+//! assert!(report.cost - report.lower_bound <= report.allowed_gap);
+//! assert_eq!(arena.high_water(), plan.total); // the plan was exact
+//! ```
 #![no_std]
 #![forbid(unsafe_code)]
 // `!(x > 0.0)` is deliberate throughout: unlike `x <= 0.0` it also rejects NaN.

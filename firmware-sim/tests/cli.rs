@@ -367,6 +367,52 @@ fn capacity_plan_matches_the_simulated_run() {
     }
 }
 
+/// The README's bytes-per-pose table is what `firmware-sim plan --file` prints for the fixtures.
+#[test]
+fn readme_bytes_per_pose_table_matches_the_plan() {
+    let readme = std::fs::read_to_string(repo().join("README.md")).unwrap();
+    let mut rows = 0;
+    for line in readme.lines() {
+        let cells: Vec<&str> = line.split('|').map(str::trim).collect();
+        // | graph | d | poses | edges | fw arena | B/pose | total B/pose | host arena | B/pose |
+        if cells.len() != 11 || !Path::new(&fixture(&format!("{}.g2o", cells[1]))).exists() {
+            continue;
+        }
+        let num = |k: usize| cells[k].parse::<u64>().unwrap();
+        let d = num(2);
+        let file = fixture(&format!("{}.g2o", cells[1]));
+        let r_max = (d + 1).to_string();
+        let (_, fw, _) = run(bin().args([
+            "plan",
+            "--file",
+            &file,
+            "--firmware",
+            "--r-max",
+            &r_max,
+            "--json",
+        ]));
+        let (_, host, _) = run(bin().args(["plan", "--file", &file, "--json"]));
+        let (fw, host) = (&json(&fw)["estimate"], &json(&host)["estimate"]);
+        let n = fw["poses"].as_u64().unwrap();
+        assert_eq!(n, num(3), "{line}");
+        assert_eq!(fw["edges"].as_u64().unwrap(), num(4), "{line}");
+        let arena = fw["arena_bytes"].as_u64().unwrap();
+        assert_eq!(arena, num(5), "{line}");
+        assert_eq!((arena as f64 / n as f64).round() as u64, num(6), "{line}");
+        let total = fw["total_bytes"].as_u64().unwrap();
+        assert_eq!((total as f64 / n as f64).round() as u64, num(7), "{line}");
+        let host_arena = host["arena_bytes"].as_u64().unwrap();
+        assert_eq!(host_arena, num(8), "{line}");
+        assert_eq!(
+            (host_arena as f64 / n as f64).round() as u64,
+            num(9),
+            "{line}"
+        );
+        rows += 1;
+    }
+    assert_eq!(rows, 6, "the README's table has a row per listed fixture");
+}
+
 #[test]
 fn datasets_certify_within_their_budgets() {
     let dir = std::env::var_os("SESYNC_DATASETS")
