@@ -253,6 +253,80 @@ pub fn generate(spec: &Spec) -> RandomGraph {
     RandomGraph { d, n, edges, truth }
 }
 
+/// The measurement of the reversed edge j -> i: x_ji = x_ij^-1, i.e. R_ji = R_ij^T and
+/// t_ji = -R_ij^T t_ij, with the same weights.
+pub fn reversed(d: usize, e: &Edge) -> Edge {
+    let mut r = [0.0; 9];
+    let mut t = [0.0; 3];
+    for a in 0..d {
+        for b in 0..d {
+            r[b * d + a] = e.rot(d, b, a);
+        }
+        t[a] = -(0..d).map(|k| e.rot(d, k, a) * e.t[k]).sum::<f64>();
+    }
+    Edge {
+        i: e.j,
+        j: e.i,
+        r,
+        t,
+        ..*e
+    }
+}
+
+/// The same problem with vertex k renamed `perm[k]`, the edges listed in the order `order` (edge
+/// `order[q]` becomes edge q), and edge q reversed ([`reversed`]) where `flip[q]`.
+pub fn relabelled(g: &RandomGraph, perm: &[usize], order: &[usize], flip: &[bool]) -> RandomGraph {
+    assert_eq!(perm.len(), g.n);
+    assert_eq!(order.len(), g.edges.len());
+    let edges = order
+        .iter()
+        .zip(flip)
+        .map(|(&q, &f)| {
+            let e = g.edges[q];
+            let e = Edge {
+                i: perm[e.i as usize] as u32,
+                j: perm[e.j as usize] as u32,
+                ..e
+            };
+            if f {
+                reversed(g.d, &e)
+            } else {
+                e
+            }
+        })
+        .collect();
+    let mut truth = g.truth.clone();
+    for (k, &p) in perm.iter().enumerate() {
+        truth[p] = g.truth[k];
+    }
+    RandomGraph {
+        d: g.d,
+        n: g.n,
+        edges,
+        truth,
+    }
+}
+
+/// The disjoint union of `a` and `b` (b's vertices numbered after a's): a disconnected graph.
+pub fn disjoint_union(a: &RandomGraph, b: &RandomGraph) -> RandomGraph {
+    assert_eq!(a.d, b.d);
+    let shift = a.n as u32;
+    let mut edges = a.edges.clone();
+    edges.extend(b.edges.iter().map(|e| Edge {
+        i: e.i + shift,
+        j: e.j + shift,
+        ..*e
+    }));
+    let mut truth = a.truth.clone();
+    truth.extend_from_slice(&b.truth);
+    RandomGraph {
+        d: a.d,
+        n: a.n + b.n,
+        edges,
+        truth,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -282,6 +356,28 @@ mod tests {
         // Extra edges are capped at the complete graph without parallel edges.
         let g = random_graph(3, 5, 100, 1.0, 1.0, 1, false);
         assert_eq!(g.edges.len(), 10);
+    }
+
+    #[test]
+    fn reversing_twice_is_the_identity_and_relabelling_keeps_the_truth_consistent() {
+        for d in [2, 3] {
+            let g = random_graph(d, 6, 4, f64::INFINITY, f64::INFINITY, 3, false);
+            for e in &g.edges {
+                let back = reversed(d, &reversed(d, e));
+                assert_eq!((back.i, back.j), (e.i, e.j));
+                for (a, b) in back.r.iter().zip(&e.r).chain(back.t.iter().zip(&e.t)) {
+                    assert!((a - b).abs() < 1e-13);
+                }
+            }
+            let m = g.edges.len();
+            let perm = [3, 0, 5, 1, 4, 2];
+            let order: Vec<usize> = (0..m).rev().collect();
+            let flip: Vec<bool> = (0..m).map(|q| q % 2 == 0).collect();
+            let h = relabelled(&g, &perm, &order, &flip);
+            // Exact measurements stay exact for the relabelled truth.
+            assert!(crate::dense::objective_11(d, &h.edges, &h.truth) < 1e-24);
+            assert!(crate::dense::objective_11(d, &g.edges, &g.truth) < 1e-24);
+        }
     }
 
     #[test]

@@ -1,0 +1,409 @@
+//! Property tests (issue #13), with proptest over the random graphs of `sesync_tests::random`:
+//! budgets are never exceeded; the same input and options give bit-identical output; the
+//! high-water mark never exceeds the plan and equals `Plan::expected_high_water` for connected
+//! graphs; renumbering vertices, reordering edges and reversing them with the measurement inverted
+//! gives the same cost to 1e-9 (reversal where it is the same problem: see the test). Then the
+//! degenerate cases: trees, identical and exact measurements.
+//!
+//! Case counts are modest (CI has two cores); `PROPTEST_CASES` raises them for a longer search.
+
+use proptest::prelude::*;
+use proptest::test_runner::Config;
+use sesync_core::plan::Plan;
+use sesync_core::solver::{solve, Initialization, Options, Preconditioner, Report, Status};
+use sesync_core::trust_region::WorkLimits;
+use sesync_core::{Arena, Edge, Graph, Pose, Req};
+use sesync_tests::random::{disjoint_union, generate, relabelled, RandomGraph, Spec, Tree};
+
+/// One solve: the plan, and the result in an arena of exactly the planned size whose buffers
+/// start filled with `fill` (so a read of memory the solve did not write would show).
+struct Run {
+    plan: Plan,
+    result: Result<Report, sesync_core::solver::SolveError>,
+    poses: Vec<Pose>,
+    high_water: Req,
+}
+
+fn run(g: &Graph<'_>, opts: &Options, fill: (f64, u32)) -> Run {
+    let sreq = Plan::scratch_req(g.d(), g.n(), g.m());
+    let (mut sf, mut si) = (vec![fill.0; sreq.f64s], vec![fill.1; sreq.idx]);
+    let mut scratch = Arena::new(&mut sf, &mut si);
+    let mut edge_scratch: Vec<Edge> = g.edges().to_vec();
+    let plan = Plan::compute(g, opts, &mut scratch, &mut edge_scratch).expect("plan");
+    let (mut f, mut i) = (vec![fill.0; plan.total.f64s], vec![fill.1; plan.total.idx]);
+    let mut arena = Arena::new(&mut f, &mut i);
+    let mut poses = vec![Pose::identity(g.d()); g.n()];
+    let mut reports = vec![Report::BLANK; plan.components];
+    edge_scratch.truncate(plan.edge_scratch);
+    let result = solve(
+        g,
+        opts,
+        &mut arena,
+        &mut edge_scratch,
+        &mut poses,
+        &mut reports,
+    )
+    .map(|(r, _)| r);
+    Run {
+        plan,
+        result,
+        poses,
+        high_water: arena.high_water(),
+    }
+}
+
+/// Noise levels (kappa, tau); infinity means exact.
+const NOISE: [(f64, f64); 5] = [
+    (f64::INFINITY, f64::INFINITY),
+    (100.0, 100.0),
+    (16.67, 75.0),
+    (2.0, 10.0),
+    (0.3, 1.0),
+];
+
+/// A random graph: dimension, size, extra edges, noise level, tree shape, parallel edges, seed.
+fn graph_strategy(max_n: usize) -> impl Strategy<Value = RandomGraph> {
+    (
+        prop::bool::ANY,
+        3..=max_n,
+        0usize..=12,
+        0..NOISE.len(),
+        prop::bool::ANY,
+        prop::bool::ANY,
+        0.0f64..2.0,
+        any::<u64>(),
+    )
+        .prop_map(|(three, n, extra, level, chain, parallel, spread, seed)| {
+            let (kappa, tau) = NOISE[level];
+            let mut spec = Spec::new(if three { 3 } else { 2 }, n, extra, 1.0, 1.0, seed);
+            spec.kappa = if kappa.is_finite() { kappa } else { 10.0 };
+            spec.tau = if tau.is_finite() { tau } else { 10.0 };
+            spec.rotation_noise = kappa.is_finite();
+            spec.translation_noise = tau.is_finite();
+            spec.tree = if chain { Tree::Chain } else { Tree::Random };
+            spec.parallel_edges = parallel;
+            spec.weight_spread = spread;
+            generate(&spec)
+        })
+}
+
+fn options_strategy() -> impl Strategy<Value = Options> {
+    (0usize..3, prop::option::of(any::<u64>()), prop::bool::ANY).prop_map(|(p, init, low)| {
+        let preconditioners = [
+            Preconditioner::RegularizedCholesky,
+            Preconditioner::Jacobi,
+            Preconditioner::Identity,
+        ];
+        let (r0, r_max) = if low { (3, 6) } else { (5, 10) };
+        Options {
+            preconditioner: preconditioners[p],
+            init: init.map_or(Initialization::Chordal, Initialization::Random),
+            r0,
+            r_max,
+            ..Options::default()
+        }
+    })
+}
+
+fn config(cases: u32) -> Config {
+    let cases = std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|c| c.parse().ok())
+        .unwrap_or(cases);
+    Config {
+        cases,
+        failure_persistence: None,
+        ..Config::default()
+    }
+}
+
+/// The claims every report must keep.
+fn check_report(r: &Report) {
+    if r.certified {
+        assert_eq!(r.status, Status::GloballyOptimal, "{r:?}");
+        assert!(r.sdp_certified, "{r:?}");
+        assert!(
+            r.cost - r.lower_bound <= r.allowed_gap * (1.0 + 1e-12),
+            "{r:?}"
+        );
+    }
+    if r.sdp_certified {
+        assert!(
+            r.lower_bound <= r.cost + 1e-12 * r.cost.abs().max(1e-300),
+            "{r:?}"
+        );
+    }
+}
+
+/// Relabelled pairs whose costs were compared (both certified).
+static COMPARED: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+proptest! {
+    #![proptest_config(config(64))]
+
+    /// Hard work limits and the memory limit hold for random graphs and random budgets.
+    #[test]
+    fn budgets_are_never_exceeded(
+        g in graph_strategy(14),
+        opts in options_strategy(),
+        rtr in 1u64..60,
+        hvps in 1u64..600,
+        cg in 1u64..600,
+        eig in 1u64..80,
+        memory_share in 0.2f64..1.0,
+    ) {
+        let graph = g.graph();
+        let full = run(&graph, &opts, (0.0, 0));
+        let mut opts = opts;
+        opts.limits = WorkLimits {
+            rtr_iterations: rtr,
+            hvps,
+            cg_iterations: cg,
+            eig_iterations: eig,
+            ..WorkLimits::UNLIMITED
+        };
+        opts.memory_limit = (memory_share * full.plan.bytes() as f64) as usize;
+        let limited = run(&graph, &opts, (0.0, 0));
+        match limited.result {
+            Ok(r) => {
+                let c = r.counters;
+                prop_assert!(c.rtr_iterations <= rtr, "{:?} > {}", c, rtr);
+                prop_assert!(c.hvps <= hvps, "{:?} > {}", c, hvps);
+                prop_assert!(c.cg_iterations <= cg, "{:?} > {}", c, cg);
+                prop_assert!(c.eig_iterations <= eig, "{:?} > {}", c, eig);
+                prop_assert!(
+                    limited.high_water.bytes() <= opts.memory_limit,
+                    "high water {} above the memory limit {}",
+                    limited.high_water.bytes(),
+                    opts.memory_limit
+                );
+                check_report(&r);
+            }
+            // Too little memory for even r0 is a typed error before any work.
+            Err(e) => prop_assert!(
+                matches!(e, sesync_core::solver::SolveError::OutOfMemory(_)),
+                "{:?}",
+                e
+            ),
+        }
+    }
+
+    /// Same input and options: bit-identical report and estimate, whatever the arena held before.
+    #[test]
+    fn output_is_bit_identical_across_runs(g in graph_strategy(12), opts in options_strategy()) {
+        let graph = g.graph();
+        let a = run(&graph, &opts, (0.0, 0));
+        let b = run(&graph, &opts, (f64::NAN, u32::MAX));
+        let (ra, rb) = (a.result.unwrap(), b.result.unwrap());
+        prop_assert_eq!(format!("{ra:?}"), format!("{rb:?}"));
+        prop_assert_eq!(ra.cost.to_bits(), rb.cost.to_bits());
+        prop_assert_eq!(ra.lower_bound.to_bits(), rb.lower_bound.to_bits());
+        for (p, q) in a.poses.iter().zip(&b.poses) {
+            let bits = |x: &Pose| x.r.iter().chain(&x.t).map(|v| v.to_bits()).collect::<Vec<_>>();
+            prop_assert_eq!(bits(p), bits(q));
+        }
+        prop_assert_eq!(a.high_water, b.high_water);
+        check_report(&ra);
+    }
+
+    /// The high-water mark never exceeds the plan, and for a connected graph it is the plan's
+    /// peak for the rank reached; a disconnected graph stays within the plan too.
+    #[test]
+    fn high_water_stays_within_the_plan(
+        g in graph_strategy(12),
+        h in graph_strategy(8),
+        opts in options_strategy(),
+    ) {
+        let graph = g.graph();
+        let one = run(&graph, &opts, (0.0, 0));
+        let r = one.result.unwrap();
+        prop_assert!(one.high_water.f64s <= one.plan.total.f64s);
+        prop_assert!(one.high_water.idx <= one.plan.total.idx);
+        prop_assert_eq!(one.plan.components, 1);
+        prop_assert_eq!(Some(one.high_water), one.plan.expected_high_water(&r));
+        if h.d == g.d {
+            let both = disjoint_union(&g, &h);
+            let graph = both.graph();
+            let two = run(&graph, &opts, (0.0, 0));
+            prop_assert!(two.result.is_ok());
+            prop_assert_eq!(two.plan.components, 2);
+            prop_assert!(two.high_water.f64s <= two.plan.total.f64s);
+            prop_assert!(two.high_water.idx <= two.plan.total.idx);
+        }
+    }
+}
+
+/// Renumbering the vertices and reordering the edges is the same problem, and so is
+/// reversing an edge with its measurement inverted when its translation is zero: the same
+/// certified cost to 1e-9. (With a translation, reversal is a different problem in the model
+/// (10): tau ||t_j - t_i - R_i t_ij||^2 becomes tau ||t_j - t_i - R_j R_ij^T t_ij||^2, equal
+/// only where R_j = R_i R_ij; the reversed edges therefore get t_ij = 0 in both problems.)
+fn relabelled_case(g: RandomGraph, perm_seed: u64) -> Result<(), TestCaseError> {
+    let (n, m) = (g.n, g.edges.len());
+    let mut rng = sesync_std::gen::SplitMix64::new(perm_seed);
+    let mut perm: Vec<usize> = (0..n).collect();
+    let mut order: Vec<usize> = (0..m).collect();
+    for v in [&mut perm, &mut order] {
+        for k in (1..v.len()).rev() {
+            v.swap(k, rng.below(k as u64 + 1) as usize);
+        }
+    }
+    // flip[q] reverses edge q of the relabelled list, which is edge order[q] of g.
+    let flip: Vec<bool> = (0..m).map(|_| rng.uniform() < 0.5).collect();
+    let mut g = g;
+    for (q, &f) in flip.iter().enumerate() {
+        if f {
+            g.edges[order[q]].t = [0.0; 3];
+        }
+    }
+    let no_flip = vec![false; m];
+    // The default tolerances stop within 1e-6 of the optimum; 1e-9 needs a tighter optimizer.
+    let mut opts = Options::default();
+    opts.rtr.grad_tol = 1e-10;
+    opts.rtr.precon_grad_tol = 1e-12;
+    opts.rtr.rel_decrease_tol = 1e-15;
+    opts.rtr.step_tol = 1e-12;
+    let a = run(&g.graph(), &opts, (0.0, 0)).result.unwrap();
+    check_report(&a);
+    for flips in [&no_flip, &flip] {
+        let h = relabelled(&g, &perm, &order, flips);
+        let b = run(&h.graph(), &opts, (0.0, 0)).result.unwrap();
+        check_report(&b);
+        if a.certified {
+            COMPARED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            prop_assert!(b.certified, "{:?} vs {:?}", a, b);
+            let scale = a.cost.abs().max(1e-3);
+            prop_assert!(
+                (a.cost - b.cost).abs() <= 1e-9 * scale,
+                "cost {} vs {} ({:e} relative)",
+                a.cost,
+                b.cost,
+                (a.cost - b.cost).abs() / scale
+            );
+        }
+    }
+    Ok(())
+}
+
+#[test]
+fn relabelling_and_reversing_edges_keep_the_cost() {
+    let mut runner = proptest::test_runner::TestRunner::new(config(64));
+    let cases = runner.config().cases as usize;
+    runner
+        .run(&(graph_strategy(12), any::<u64>()), |(g, seed)| {
+            relabelled_case(g, seed)
+        })
+        .unwrap();
+    // Two comparisons a case when the original certifies; most do.
+    let compared = COMPARED.load(std::sync::atomic::Ordering::Relaxed);
+    println!("{compared} relabelled problems compared over {cases} cases");
+    assert!(
+        compared >= cases,
+        "only {compared} comparisons in {cases} cases"
+    );
+}
+
+/// Relative pose x_i^-1 x_j of an estimate: (R_i^T R_j, R_i^T (t_j - t_i)).
+fn relative(d: usize, a: &Pose, b: &Pose) -> ([f64; 9], [f64; 3]) {
+    let mut r = [0.0; 9];
+    let mut t = [0.0; 3];
+    for row in 0..d {
+        for col in 0..d {
+            r[col * d + row] = (0..d).map(|k| a.r[row * d + k] * b.r[col * d + k]).sum();
+        }
+        t[row] = (0..d).map(|k| a.r[row * d + k] * (b.t[k] - a.t[k])).sum();
+    }
+    (r, t)
+}
+
+/// A spanning tree with any noise is fit exactly: cost 0, certified.
+#[test]
+fn trees_have_cost_zero_and_are_certified() {
+    for d in [2, 3] {
+        for (k, &(kappa, tau)) in NOISE.iter().enumerate() {
+            for tree in [Tree::Chain, Tree::Random] {
+                let mut spec = Spec::new(d, 12, 0, 1.0, 1.0, 40 + k as u64);
+                spec.tree = tree;
+                if kappa.is_finite() {
+                    (spec.kappa, spec.tau) = (kappa, tau);
+                } else {
+                    (spec.rotation_noise, spec.translation_noise) = (false, false);
+                }
+                spec.weight_spread = 1.5;
+                let g = generate(&spec);
+                assert_eq!(g.edges.len(), 11);
+                let r = run(&g.graph(), &Options::default(), (0.0, 0))
+                    .result
+                    .unwrap();
+                check_report(&r);
+                assert!(r.certified, "d={d} level {k} {tree:?}: {r:?}");
+                assert!(r.cost.abs() <= 1e-9, "d={d} level {k}: cost {}", r.cost);
+            }
+        }
+    }
+}
+
+/// Every edge carries the same measurement: between one pair of poses (consistent, cost 0), and
+/// on a graph with cycles (inconsistent: whatever the status, the claims hold).
+#[test]
+fn identical_measurements() {
+    for d in [2, 3] {
+        let base = generate(&Spec::new(d, 8, 6, 20.0, 20.0, 5));
+        let e0 = base.edges[0];
+        // Five parallel copies of one measurement between poses 0 and 1.
+        let pair: Vec<Edge> = (0..5).map(|_| Edge { i: 0, j: 1, ..e0 }).collect();
+        let g = Graph::new(d, 2, &pair, &[], &[]).unwrap();
+        let r = run(&g, &Options::default(), (0.0, 0)).result.unwrap();
+        check_report(&r);
+        assert!(r.certified && r.cost.abs() <= 1e-9, "{r:?}");
+        // The same measurement on every edge of a graph with cycles.
+        let same: Vec<Edge> = base
+            .edges
+            .iter()
+            .map(|e| Edge {
+                r: e0.r,
+                t: e0.t,
+                ..*e
+            })
+            .collect();
+        let g = Graph::new(d, base.n, &same, &[], &[]).unwrap();
+        let a = run(&g, &Options::default(), (0.0, 0));
+        let r = a.result.unwrap();
+        check_report(&r);
+        assert_eq!(Some(a.high_water), a.plan.expected_high_water(&r));
+        println!(
+            "d={d}: identical measurements on cycles: {:?}, cost {}",
+            r.status, r.cost
+        );
+    }
+}
+
+/// Exact measurements: certified at cost 0, and the estimate is the truth up to the gauge.
+#[test]
+fn exact_measurements_recover_the_truth() {
+    for d in [2, 3] {
+        for seed in 0..4 {
+            let mut spec = Spec::new(d, 10, 8, 5.0, 5.0, 900 + seed);
+            (spec.rotation_noise, spec.translation_noise) = (false, false);
+            spec.parallel_edges = seed % 2 == 0;
+            spec.translation_scale = 10.0;
+            let g = generate(&spec);
+            let out = run(&g.graph(), &Options::default(), (0.0, 0));
+            let r = out.result.unwrap();
+            check_report(&r);
+            assert!(r.certified, "{r:?}");
+            assert!(r.cost.abs() <= 1e-9, "{}", r.cost);
+            for e in &g.edges {
+                let (i, j) = (e.i as usize, e.j as usize);
+                let (re, te) = relative(d, &out.poses[i], &out.poses[j]);
+                let (rt, tt) = relative(d, &g.truth[i], &g.truth[j]);
+                for (a, b) in re.iter().zip(&rt) {
+                    assert!((a - b).abs() < 1e-6, "d={d} seed {seed}");
+                }
+                for (a, b) in te.iter().zip(&tt) {
+                    assert!((a - b).abs() < 1e-5, "d={d} seed {seed}");
+                }
+            }
+        }
+    }
+}
