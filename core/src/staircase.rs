@@ -104,6 +104,14 @@ pub trait Levels {
         eig_budget: u64,
         counters: &mut Counters,
     ) -> Result<Escape, Self::Error>;
+    /// A level's point whose certificate failed: a candidate estimate (its rounding may beat the
+    /// final level's when the relaxation is not exact).
+    fn candidate(
+        &mut self,
+        y: &[f64],
+        shape: Shape,
+        counters: &mut Counters,
+    ) -> Result<(), Self::Error>;
     /// Whether the wall-time budget is spent.
     fn out_of_time(&mut self) -> bool;
 }
@@ -142,6 +150,7 @@ pub fn riemannian_staircase<L: Levels>(
         if proven {
             return Ok(end(StairEnd::Verified));
         }
+        levels.candidate(y, shape, counters)?;
         if res.stop == RtrStop::Budget || !budget_left(levels, counters, &opts.limits) {
             return Ok(end(StairEnd::Budget));
         }

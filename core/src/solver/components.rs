@@ -167,6 +167,7 @@ fn combine(a: Report, b: Report) -> Report {
         allowed_gap: a.allowed_gap + b.allowed_gap,
         cost,
         sdp_value: a.sdp_value + b.sdp_value,
+        rounded_cost: a.rounded_cost + b.rounded_cost,
         lower_bound,
         proven_eta: a.proven_eta.max(b.proven_eta),
         rounding_floor: a.rounding_floor.max(b.rounding_floor),

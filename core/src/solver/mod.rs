@@ -76,6 +76,7 @@ fn solve_connected_into(
     let factors = p.factor_sizes();
     // Initialize: Y0, the amplification bound, the preconditioner's regularization.
     let init = p.initialize(opts, arena)?;
+    let mut write = |rot: &[f64], trans: &[f64]| write_poses(d, n, rot, trans, map, poses);
     let mut phases = Phases {
         arena,
         dm: &mut p.dm,
@@ -91,6 +92,8 @@ fn solve_connected_into(
         eig_block: opts.eig_block_size,
         optimize_us: 0,
         verify_us: 0,
+        write: &mut write,
+        best: f64::INFINITY,
     };
     let t_init = phases.clock.micros();
     // Staircase (Algorithm 1), verifying at every rank, up to the rank the memory allows.
@@ -102,18 +105,24 @@ fn solve_connected_into(
     let shape = Shape { r: stair.r, d, n };
     let verified = stair.end == StairEnd::Verified;
     let mut round_us = 0;
-    let mut write = |rot: &[f64], trans: &[f64]| write_poses(d, n, rot, trans, map, poses);
-    let est = verify_and_round(
+    let mut est = verify_and_round(
         &mut phases,
         p.y,
         shape,
         verified,
         opts,
         init.amplification,
-        &mut write,
         &mut counters,
         &mut round_us,
     )?;
+    // Not proven optimal: refine the rounded estimate locally on SE(d)^n (the trust region at
+    // rank d), within the budgets; the better of the two is returned.
+    est.rounded_cost = est.cost;
+    if !(verified && est.cost - est.bound.lower_bound <= est.allowed) {
+        phases.refine(p.y, shape, &opts.rtr, &mut counters)?;
+        est.cost = phases.best;
+        est.allowed = opts.allowed_gap(est.cost);
+    }
     let timings = Timings {
         init_us: t_init.saturating_sub(t_start),
         optimize_us: phases.optimize_us,

@@ -43,6 +43,10 @@ pub(super) struct Phases<'s, 'a, 'g> {
     /// Microseconds in the trust region and in verification (certificate, eigen-solver).
     pub optimize_us: u64,
     pub verify_us: u64,
+    /// Receives each estimate better than the best so far: rotations (d x dn), translations (n x d).
+    pub write: &'s mut dyn FnMut(&[f64], &[f64]),
+    /// Cost of the best estimate written so far (+inf before the first).
+    pub best: f64,
 }
 
 impl<'a, 'g> Phases<'_, 'a, 'g> {
@@ -83,16 +87,17 @@ impl<'a, 'g> Phases<'_, 'a, 'g> {
 
     /// Round Y to rotations (Algorithm 2), recover their translations (20), and evaluate Problem 1
     /// on that estimate, edge by edge (the cost reported is the returned estimate's, not a trace
-    /// identity); `write` receives rotations (d x dn) and translations (n x d).
-    /// Returns (numerical rank of Y, cost).
-    pub fn round(
-        &mut self,
-        y: &[f64],
-        shape: Shape,
-        write: &mut dyn FnMut(&[f64], &[f64]),
-    ) -> Result<(usize, f64), SolveError> {
+    /// identity). The estimate is kept (written) when it is the best so far.
+    /// Returns (numerical rank of Y, cost of this rounding).
+    pub fn round(&mut self, y: &[f64], shape: Shape) -> Result<(usize, f64), SolveError> {
         let (d, n) = (shape.d, shape.n);
-        let Phases { arena, dm, .. } = self;
+        let Phases {
+            arena,
+            dm,
+            write,
+            best,
+            ..
+        } = self;
         in_scope!(arena, |s| {
             let rot = s.f64s(n * d * d)?;
             let trans = s.f64s(n * d)?;
@@ -103,9 +108,35 @@ impl<'a, 'g> Phases<'_, 'a, 'g> {
             if !cost.is_finite() {
                 return Err(OptError::NonFinite.into());
             }
-            write(rot, trans);
+            if cost < *best {
+                write(rot, trans);
+                *best = cost;
+            }
             Ok((spectrum.rank(1e-6), cost))
         })
+    }
+
+    /// Local refinement on SE(d)^n: the trust region at rank d from the rounding of `y` (the
+    /// final staircase point, overwritten), then rounding and translations; kept if better.
+    pub fn refine(
+        &mut self,
+        y: &mut [f64],
+        shape: Shape,
+        opts: &RtrOptions,
+        counters: &mut Counters,
+    ) -> Result<(), SolveError> {
+        let (d, n) = (shape.d, shape.n);
+        let rank_d = Shape { r: d, d, n };
+        let arena = &mut *self.arena;
+        in_scope!(arena, |s| {
+            let rot = s.f64s(n * d * d)?;
+            round_solution(&y[..shape.len()], shape, rot).map_err(OptError::Dense)?;
+            // R (d x dn, column-major) is the rank-d point of shape (d, d, n) as it is.
+            y[..rank_d.len()].copy_from_slice(rot);
+            Ok(())
+        })?;
+        self.optimize(y, rank_d, opts, counters)?;
+        self.round(y, rank_d).map(|_| ())
     }
 
     /// Run `f` with a certificate factor (and Lambda) in a scope.
@@ -279,6 +310,15 @@ impl Levels for Phases<'_, '_, '_> {
         });
         self.verify_us += self.clock.micros().saturating_sub(t0);
         out
+    }
+
+    fn candidate(
+        &mut self,
+        y: &[f64],
+        shape: Shape,
+        _counters: &mut Counters,
+    ) -> Result<(), SolveError> {
+        self.round(y, shape).map(|_| ())
     }
 
     fn out_of_time(&mut self) -> bool {

@@ -58,8 +58,11 @@ pub struct Report {
     /// The suboptimality gap that counts as certified: max(gap_tol |cost|, gap_abs_tol), summed
     /// over the components of a disconnected graph.
     pub allowed_gap: f64,
-    /// Objective (11) of the returned estimate, F(Q~ R^T R).
+    /// Problem 1 of the returned estimate, summed edge by edge.
     pub cost: f64,
+    /// Problem 1 of the best rounded estimate over the staircase's levels; `cost` is lower when
+    /// the local refinement (uncertified results only) improved on it.
+    pub rounded_cost: f64,
     /// F(Q~ Y^T Y) at the final staircase point (an upper bound on p*_SDP).
     pub sdp_value: f64,
     /// A proven lower bound on the optimum (negative infinity when none was proven).
@@ -99,6 +102,7 @@ impl Report {
         certified: false,
         allowed_gap: 0.0,
         cost: f64::NAN,
+        rounded_cost: f64::NAN,
         sdp_value: f64::NAN,
         lower_bound: f64::NEG_INFINITY,
         proven_eta: f64::INFINITY,

@@ -12,8 +12,10 @@ use crate::trust_region::Counters;
 /// The rounded estimate and what was proven about it.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Estimate {
-    /// F(Q~ R^T R) of the rounded rotations (with their optimal translations).
+    /// Problem 1 of the returned estimate (the best rounding, or its local refinement).
     pub cost: f64,
+    /// Problem 1 of the best rounded estimate of any staircase level, before refinement.
+    pub rounded_cost: f64,
     /// F(Q~ Y^T Y) at the final point.
     pub sdp_value: f64,
     /// The suboptimality gap that counts as certified for `cost`.
@@ -51,6 +53,7 @@ impl Estimate {
             certified,
             allowed_gap: self.allowed,
             cost: self.cost,
+            rounded_cost: self.rounded_cost,
             sdp_value: self.sdp_value,
             lower_bound: self.bound.lower_bound,
             proven_eta: self.bound.proven_eta,
@@ -71,7 +74,7 @@ impl Estimate {
 
 /// Verify, round and recover translations at the staircase's final point `y` (rank `shape.r`),
 /// polishing while that sharpens the bound. `verified`: the staircase proved its certificate.
-/// `write` receives each rounded estimate (the last one is the result).
+/// The phases keep the best rounded estimate seen (this point's and earlier levels').
 #[allow(clippy::too_many_arguments)]
 pub(super) fn verify_and_round(
     phases: &mut Phases<'_, '_, '_>,
@@ -80,7 +83,6 @@ pub(super) fn verify_and_round(
     verified: bool,
     opts: &Options,
     amplification: f64,
-    write: &mut dyn FnMut(&[f64], &[f64]),
     counters: &mut Counters,
     round_us: &mut u64,
 ) -> Result<Estimate, SolveError> {
@@ -92,7 +94,8 @@ pub(super) fn verify_and_round(
     loop {
         let sdp_value = phases.evaluate(y, shape, counters)?;
         let t0 = phases.clock.micros();
-        let (solution_rank, cost) = phases.round(y, shape, write)?;
+        let (solution_rank, _) = phases.round(y, shape)?;
+        let cost = phases.best;
         *round_us += phases.clock.micros().saturating_sub(t0);
         let allowed = opts.allowed_gap(cost);
         let bound = phases.with_certificate(|c| {
@@ -112,6 +115,7 @@ pub(super) fn verify_and_round(
         })?;
         let mut estimate = Estimate {
             cost,
+            rounded_cost: cost,
             sdp_value,
             allowed,
             bound,

@@ -1,0 +1,74 @@
+//! When the relaxation is not exact, the returned estimate is the best rounded estimate of any
+//! staircase level, refined locally on SE(d)^n (the trust region at rank d), and never worse than
+//! either; certified results are left as they are.
+
+use sesync_core::solver::{Options, Status};
+use sesync_core::Graph;
+use sesync_std::gen::{cube, CubeParams};
+use sesync_std::solve::solve_graph;
+
+/// Cubes of side 8 at 15 and 20 degrees of rotation noise (kappa = 1 / (2 sigma^2)), where the
+/// relaxation is not exact for most seeds.
+const CASES: [(f64, u64); 4] = [(7.3, 1), (7.3, 3), (4.1, 1), (4.1, 2)];
+
+#[test]
+fn inexact_relaxations_return_the_best_estimate() {
+    println!(
+        "{:>6} {:>4} {:>22} {:>12} {:>12} {:>12} {:>5}",
+        "kappa", "seed", "status", "rounded", "cost", "bound", "rank"
+    );
+    let mut improved = 0;
+    for (kappa, seed) in CASES {
+        let c = cube(&CubeParams {
+            kappa,
+            ..CubeParams::new(3, 8, seed)
+        });
+        let g = Graph::new(3, c.n, &c.edges, &[], &[]).unwrap();
+        let full = solve_graph(&g, &Options::default()).unwrap().report;
+        println!(
+            "{kappa:>6} {seed:>4} {:>22} {:>12.6} {:>12.6} {:>12.6} {:>5}",
+            format!("{:?}", full.status),
+            full.rounded_cost,
+            full.cost,
+            full.lower_bound,
+            full.rank
+        );
+        assert!(
+            !full.certified,
+            "kappa {kappa} seed {seed} is exact: pick another"
+        );
+        assert!(full.cost <= full.rounded_cost, "refinement made it worse");
+        assert!(full.lower_bound <= full.cost);
+        if full.cost < full.rounded_cost * (1.0 - 1e-9) {
+            improved += 1;
+        }
+        // The staircase is deterministic: stopped at rank r it visits the same levels r0..r, so
+        // each shorter run's rounding is one of the full run's candidates.
+        for r in 5..=full.rank {
+            let opts = Options {
+                r_max: r,
+                ..Options::default()
+            };
+            let part = solve_graph(&g, &opts).unwrap().report;
+            assert!(
+                full.rounded_cost <= part.rounded_cost,
+                "kappa {kappa} seed {seed}: level {r} rounded to {} below the returned {}",
+                part.rounded_cost,
+                full.rounded_cost
+            );
+            if r < full.rank {
+                assert_eq!(part.status, Status::MaxRankReached);
+            }
+        }
+    }
+    assert!(improved >= 1, "the refinement helped on none of the cases");
+}
+
+#[test]
+fn certified_results_are_not_refined() {
+    let c = cube(&CubeParams::new(3, 4, 1));
+    let g = Graph::new(3, c.n, &c.edges, &[], &[]).unwrap();
+    let r = solve_graph(&g, &Options::default()).unwrap().report;
+    assert!(r.certified);
+    assert_eq!(r.cost, r.rounded_cost);
+}
