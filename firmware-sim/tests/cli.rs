@@ -419,6 +419,11 @@ fn datasets_certify_within_their_budgets() {
         .map(PathBuf::from)
         .unwrap_or_else(|| repo().join("..").join("shared").join("datasets"));
     if !dir.join("intel.g2o").exists() {
+        assert!(
+            std::env::var("CI").as_deref() != Ok("true"),
+            "CI=true and the datasets are missing at {}",
+            dir.display()
+        );
         eprintln!("skipping: no datasets in {}", dir.display());
         return;
     }

@@ -143,3 +143,32 @@ fn usage_errors_exit_2() {
     let out = sesync(&["info".as_ref()]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+/// `--preconditioner` reaches the solver: each certifies the fixture, with different work.
+#[test]
+fn preconditioner_flag_selects_the_preconditioner() {
+    let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../fixtures/grid2d_s8.g2o");
+    let mut hvps = Vec::new();
+    for p in ["cholesky", "jacobi", "identity"] {
+        let args = [
+            "solve".as_ref(),
+            file.as_os_str(),
+            "--json".as_ref(),
+            "--preconditioner".as_ref(),
+            p.as_ref(),
+        ];
+        let out = sesync(&args);
+        assert_eq!(out.status.code(), Some(0), "{p}");
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["status"], "globally_optimal", "{p}");
+        hvps.push(v["hvps"].as_u64().unwrap());
+    }
+    assert!(hvps[0] < hvps[1] && hvps[0] < hvps[2], "{hvps:?}");
+    let out = sesync(&[
+        "solve".as_ref(),
+        file.as_os_str(),
+        "--preconditioner".as_ref(),
+        "lu".as_ref(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+}

@@ -563,6 +563,11 @@ fn intel_acceptance_command() {
         .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/datasets"));
     let intel = dir.join("intel.g2o");
     if !intel.is_file() {
+        assert!(
+            std::env::var("CI").as_deref() != Ok("true"),
+            "CI=true and the datasets are missing at {}",
+            dir.display()
+        );
         eprintln!("skipped: {} not found", intel.display());
         return;
     }

@@ -8,7 +8,7 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 use sesync_core::graph::connected_components;
-use sesync_core::solver::Options;
+use sesync_core::solver::{Options, Preconditioner};
 use sesync_std::plot::{Plane, PlotInput};
 use sesync_std::progress::{Mode, Progress, ProgressEvent};
 use sesync_std::solve::{describe_solve_error, report_json, solve_graph, HostSolution};
@@ -39,6 +39,15 @@ enum Command {
     Gen(GenCommand),
 }
 
+fn parse_preconditioner(s: &str) -> Result<Preconditioner, String> {
+    match s {
+        "cholesky" => Ok(Preconditioner::RegularizedCholesky),
+        "jacobi" => Ok(Preconditioner::Jacobi),
+        "identity" => Ok(Preconditioner::Identity),
+        _ => Err(format!("{s}: expected cholesky, jacobi or identity")),
+    }
+}
+
 /// How a graph is read and solved (shared by `solve` and `export`).
 #[derive(Args, Debug)]
 struct SolverArgs {
@@ -51,6 +60,9 @@ struct SolverArgs {
     /// Largest staircase rank.
     #[arg(long, default_value_t = 10)]
     r_max: usize,
+    /// Preconditioner of the trust-region subproblem: cholesky (default), jacobi or identity.
+    #[arg(long, default_value = "cholesky", value_parser = parse_preconditioner)]
+    preconditioner: Preconditioner,
     /// Certification threshold eta on lambda_min(S).
     #[arg(long, default_value_t = 1e-3)]
     eta: f64,
@@ -85,6 +97,7 @@ impl SolverArgs {
             eta: self.eta,
             gap_tol: self.gap_tol,
             eig_block_size: self.eig_block,
+            preconditioner: self.preconditioner,
             ..Default::default()
         };
         if let Some(seed) = self.random_init {
