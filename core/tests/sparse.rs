@@ -1150,6 +1150,30 @@ fn residual_row_sums_match_exact_residual() {
     );
 }
 
+/// On factors perturbed on purpose (L and D changed after the factorization), the residual is
+/// large and must still be the exact one: an underestimate of a wrong factor fails here.
+#[test]
+fn residual_row_sums_see_perturbed_factors() {
+    let mut rng = Rng(91);
+    for (nb, p, scale) in [(6usize, 0.4, 1e-3), (15, 0.2, 1e-8), (25, 0.15, 1e-1)] {
+        let m = random_block_spd(&mut rng, nb, 3, p);
+        with_factor(&m, Ordering::Amd, |sym, num, v| {
+            num.factor(sym, v).unwrap();
+            let (l, d) = num.factor_values_mut();
+            for x in l.iter_mut() {
+                *x *= 1.0 + scale * rng.sym();
+            }
+            for x in d.iter_mut() {
+                *x *= 1.0 + scale * rng.sym();
+            }
+            let pap = permuted(&m.a, sym.perm());
+            let what = format!("{nb} blocks perturbed by {scale:e}");
+            let nonzero = check_residual_rows(sym, num, &pap, &what);
+            assert!(2 * nonzero > m.n, "{what}: {nonzero} of {} rows", m.n);
+        });
+    }
+}
+
 /// A 2D pose graph: a ring of `n` poses with chords, random rotations and weights.
 fn ring_edges(n: usize, rng: &mut Rng) -> Vec<sesync_core::Edge> {
     let mut edges = vec![];

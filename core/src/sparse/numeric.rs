@@ -226,6 +226,14 @@ impl<'a> NumericCholesky<'a> {
         self.l_values
     }
 
+    /// L's values and the pivots D, writable: a test hook to perturb a finished factor on
+    /// purpose (the residual bound must see the perturbation). The factor stays "factored"; 1/D
+    /// used by the solves is not updated.
+    #[doc(hidden)]
+    pub fn factor_values_mut(&mut self) -> (&mut [f64], &mut [f64]) {
+        (self.l_values, self.d)
+    }
+
     /// Whether the last factorization succeeded.
     pub fn is_factored(&self) -> bool {
         self.factored
