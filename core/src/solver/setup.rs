@@ -55,7 +55,7 @@ impl<'a, 'g> Persistent<'a, 'g> {
         arena: &mut Arena<'a>,
     ) -> Result<Self, SolveError> {
         let (d, n, edges) = (graph.d(), graph.n(), graph.edges());
-        let avail = arena.available();
+        let (avail, in_use_before) = (arena.available(), arena.in_use());
         let mut kept = [Req::EMPTY; 3];
         let mut peaks = [Req::EMPTY; 3];
         let mut analyse = |kind, k: usize, arena: &mut Arena<'a>| {
@@ -89,7 +89,9 @@ impl<'a, 'g> Persistent<'a, 'g> {
         };
         let sizes = [t.sizes(), rot_sizes, cert.sizes()];
         let fp = Footprint::new(d, n, opts, sizes, kept, peaks);
-        let Some(r_top) = fp.fit(opts.r_max, avail, opts.memory_limit) else {
+        // The limit covers the whole arena: what was in use before this solve counts too.
+        let limit = opts.memory_limit.saturating_sub(in_use_before.bytes());
+        let Some(r_top) = fp.fit(opts.r_max, avail, limit) else {
             return Err(out_of_memory(fp.total(opts.r0), avail));
         };
         let dm = DataMatrices::from_analysis(graph, &t, r_top, arena).map_err(|e| match e {
