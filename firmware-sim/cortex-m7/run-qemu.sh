@@ -83,6 +83,30 @@ if command -v rustup >/dev/null; then
     fi
     echo "cortex-m7: arena and graph buffers = the plan ($need)"
 fi
+# The defmt build: the same run logged as defmt frames over semihosting, decoded on the host by
+# defmt-print, as a firmware developer would see it from a probe.
+if ! command -v defmt-print >/dev/null; then
+    env -u RUSTC -u RUSTC_BOOTSTRAP cargo +stable install defmt-print --locked
+fi
+DEFMT_TARGET="$CRATE/target/defmt"
+RUSTFLAGS="-C link-arg=-Tlink.x -C link-arg=-Tdefmt.x -C target-cpu=cortex-m7" \
+    "$CARGO" build --release --features defmt --target-dir "$DEFMT_TARGET"
+DEFMT_ELF="$DEFMT_TARGET/$TARGET/release/sesync-cortex-m7"
+DEFMT_LOG="$CRATE/target/qemu-defmt.log"
+dstatus=0
+timeout 300 qemu-system-arm -cpu cortex-m7 -machine mps2-an500 -nographic \
+    -semihosting-config enable=on,target=native -kernel "$DEFMT_ELF" </dev/null \
+    | defmt-print -e "$DEFMT_ELF" | tee "$DEFMT_LOG" || dstatus=$?
+if ((dstatus != 0)); then
+    echo "cortex-m7: the defmt image failed (status $dstatus)" >&2
+    exit 1
+fi
+if ! diff <(grep -o 'graph .*' "$LOG") <(grep -o 'graph .*' "$DEFMT_LOG"); then
+    echo "cortex-m7: the decoded defmt log differs from the text log (above)" >&2
+    exit 1
+fi
+echo "cortex-m7: defmt log decoded by defmt-print, same lines as the text log"
+
 ram=$(sed -n 's/^ram total=\([0-9]*\) .*/\1/p' "$LOG")
 if [[ -z "$ram" ]] || ((ram > 524288)); then
     echo "cortex-m7: total RAM ${ram:-?} bytes is over 512 KiB" >&2

@@ -10,8 +10,21 @@
 mod exercise;
 
 use cortex_m_rt::{entry, exception, ExceptionFrame};
-use cortex_m_semihosting::{debug, hprintln};
+use cortex_m_semihosting::debug;
+#[cfg(feature = "defmt")]
+use defmt_semihosting as _;
 use panic_semihosting as _;
+
+/// One log line: text over semihosting, or with the `defmt` feature a defmt frame (the host
+/// decodes it with `defmt-print`; the formats are the same).
+#[cfg(not(feature = "defmt"))]
+macro_rules! say {
+    ($($t:tt)*) => { cortex_m_semihosting::hprintln!($($t)*) };
+}
+#[cfg(feature = "defmt")]
+macro_rules! say {
+    ($($t:tt)*) => { defmt::println!($($t)*) };
+}
 
 use sesync_core::g2o::{read_g2o, ReadOptions, DEFAULT_LINE_CAPACITY};
 use sesync_core::graph::{id_table_len, Edge, GraphStorage, Pose};
@@ -68,8 +81,8 @@ fn split(buf: &mut [f64], req: Req) -> Option<(&mut [f64], &mut [u32])> {
 #[entry]
 fn main() -> ! {
     match exercise::run() {
-        Ok(r) => hprintln!(
-            "cortex-m7: exercise ok: n={} m={} components={} cost {:e}, workspace {} bytes (= plan)",
+        Ok(r) => say!(
+            "cortex-m7: exercise ok: n={} m={} components={} cost {}, workspace {} bytes (= plan)",
             r.n,
             r.m,
             r.components,
@@ -77,7 +90,7 @@ fn main() -> ! {
             r.solve_bytes
         ),
         Err(f) => {
-            hprintln!("cortex-m7: exercise FAILED: {:?} (code {})", f, f.code());
+            say!("cortex-m7: exercise FAILED: step code {}", f.code());
             exit(false);
         }
     }
@@ -99,7 +112,7 @@ fn main() -> ! {
         let ok = solve_one(name, bytes, arena, edges, ids, table, poses, line);
         all &= ok;
     }
-    hprintln!(
+    say!(
         "ram total={} stack_hw={}",
         static_ram() + stack_high_water(),
         stack_high_water()
@@ -121,18 +134,18 @@ fn solve_one(
 ) -> bool {
     let mut no_guess: [Option<Pose>; 0] = [];
     let Ok(mut storage) = GraphStorage::new(edges, ids, &mut no_guess, table) else {
-        hprintln!("graph {} FAILED: graph buffers", name);
+        say!("graph {} FAILED: graph buffers", name);
         return false;
     };
     // The embedded bytes through the core's embedded-io reader, one line buffer.
     if let Err(e) = read_g2o(bytes, line, &mut storage, &ReadOptions::default()) {
-        hprintln!("graph {} FAILED: read: {:?}", name, e);
+        say!("graph {} FAILED: read: {:?}", name, e);
         return false;
     }
     let graph = match storage.finish() {
         Ok(g) => g,
         Err(e) => {
-            hprintln!("graph {} FAILED: graph: {:?}", name, e);
+            say!("graph {} FAILED: graph: {:?}", name, e);
             return false;
         }
     };
@@ -141,20 +154,20 @@ fn solve_one(
     // Plan in the arena (its scratch is the memory the solve then uses).
     let plan = {
         let Some((f, i)) = split(arena, Plan::scratch_req(d, n, m)) else {
-            hprintln!("graph {} FAILED: planning scratch does not fit", name);
+            say!("graph {} FAILED: planning scratch does not fit", name);
             return false;
         };
         let mut scratch = Arena::new(f, i);
         match Plan::compute(&graph, &opts, &mut scratch, &mut []) {
             Ok(p) => p,
             Err(e) => {
-                hprintln!("graph {} FAILED: plan: {:?}", name, e);
+                say!("graph {} FAILED: plan: {:?}", name, e);
                 return false;
             }
         }
     };
     let Some((f, i)) = split(arena, plan.total) else {
-        hprintln!(
+        say!(
             "graph {} FAILED: plan {} bytes does not fit",
             name,
             plan.bytes()
@@ -166,7 +179,7 @@ fn solve_one(
     let report = match solve(&graph, &opts, &mut work, &mut [], out, &mut []) {
         Ok((r, _)) => r,
         Err(e) => {
-            hprintln!("graph {} FAILED: solve: {:?}", name, e);
+            say!("graph {} FAILED: solve: {:?}", name, e);
             return false;
         }
     };
@@ -176,8 +189,8 @@ fn solve_one(
         + n * (core::mem::size_of::<u64>() + core::mem::size_of::<Pose>())
         + id_table_len(n) * 4
         + DEFAULT_LINE_CAPACITY;
-    hprintln!(
-        "graph {} d={} poses={} edges={} status={} certified={} cost={:?} ram={}",
+    say!(
+        "graph {} d={} poses={} edges={} status={} certified={} cost={} ram={}",
         name,
         d,
         n,
@@ -216,7 +229,7 @@ fn exit(ok: bool) -> ! {
 /// A fault exits QEMU with a failure instead of hanging until the timeout.
 #[exception]
 unsafe fn HardFault(ef: &ExceptionFrame) -> ! {
-    hprintln!("cortex-m7: HardFault at pc {:#010x}", ef.pc());
+    say!("cortex-m7: HardFault at pc {:#x}", ef.pc());
     exit(false)
 }
 

@@ -14,7 +14,7 @@ use sesync_core::solver::{solve, Options};
 use sesync_core::workspace::{Arena, Req};
 
 /// f64 elements of the solve's workspace (the plan must fit; it is checked).
-const SOLVE_F64: usize = 1536;
+const SOLVE_F64: usize = 768;
 /// Index elements of the solve's workspace.
 const SOLVE_IDX: usize = 1024;
 
@@ -169,8 +169,8 @@ pub fn run() -> Result<Report, Failure> {
     };
     let mut edge_scratch = [Edge::ZERO; M];
     let plan = {
-        let mut sf = [0f64; 64];
-        let mut si = [0u32; 1536];
+        let mut sf = [0f64; 16];
+        let mut si = [0u32; 1024];
         let mut scratch = Arena::new(&mut sf, &mut si);
         Plan::compute(&graph, &opts, &mut scratch, &mut edge_scratch).map_err(|_| Failure::Plan)?
     };
