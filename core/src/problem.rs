@@ -37,10 +37,36 @@ impl From<DenseError> for OptError {
 }
 
 /// A monotone clock in microseconds (firmware: a cycle counter; host: `Instant`). Used for phase
-/// timings and the wall-time budget; the core never reads time any other way.
+/// timings and the wall-time budget; the core never reads time any other way. The clock is also
+/// the solver's one channel back to its host while it runs: [`Clock::event`] (a progress display).
 pub trait Clock {
     /// Microseconds since an arbitrary origin.
     fn micros(&mut self) -> u64;
+    /// What the solver is doing (default: ignored). Never changes the result.
+    fn event(&mut self, _event: SolveEvent) {}
+}
+
+/// A solver event, for progress displays.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum SolveEvent {
+    /// The trust region starts at staircase rank `rank`.
+    Level {
+        /// The rank.
+        rank: usize,
+    },
+    /// A trust-region iteration finished.
+    Iteration {
+        /// Iteration number within this trust-region run (1-based).
+        k: u64,
+        /// ||grad F(Y)|| at the current point.
+        grad_norm: f64,
+    },
+    /// Verification (certificate factorizations, or the eigen-solver) starts at rank `rank`.
+    Verification {
+        /// The rank.
+        rank: usize,
+    },
 }
 
 /// A clock that always reads 0: no timings, no time budget.
@@ -66,6 +92,8 @@ pub trait Problem {
     fn out_of_time(&mut self) -> bool {
         false
     }
+    /// A trust-region iteration finished (for progress displays; default: ignored).
+    fn iteration(&mut self, _k: u64, _grad_norm: f64) {}
     /// The cost F(Y) = <Y, Y Q~>, leaving Y Q~ in `yq` (the gradient and Lambda are formed from it).
     fn cost(&mut self, y: &[f64], shape: Shape, yq: &mut [f64]) -> Result<f64, OptError> {
         self.q_product(y, shape, yq)?;
@@ -179,6 +207,10 @@ impl Problem for SeSync<'_, '_, '_, '_> {
 
     fn out_of_time(&mut self) -> bool {
         self.deadline_us != u64::MAX && self.clock.micros() >= self.deadline_us
+    }
+
+    fn iteration(&mut self, k: u64, grad_norm: f64) {
+        self.clock.event(SolveEvent::Iteration { k, grad_norm });
     }
 
     fn q_product(&mut self, x: &[f64], shape: Shape, out: &mut [f64]) -> Result<(), OptError> {

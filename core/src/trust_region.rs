@@ -10,7 +10,7 @@ use crate::stiefel::{axpy, inner, project_tangent, retract, sym_block, Shape};
 use crate::workspace::{Arena, OutOfMemory, Req};
 
 /// The problem interface lives with the problem; re-exported here, where the optimizer consumes it.
-pub use crate::problem::{Clock, NoClock, OptError, Problem};
+pub use crate::problem::{Clock, NoClock, OptError, Problem, SolveEvent};
 
 /// Trust-region settings (defaults: the reference implementation's known-good values).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -473,6 +473,7 @@ pub fn rtr<P: Problem>(
         } else if step < opts.step_tol * 1e-6 && radius < opts.step_tol * 1e-6 {
             break RtrStop::RadiusCollapsed;
         }
+        ctx.problem.iteration(iterations, grad_norm);
         if out.out_of_budget {
             break RtrStop::Budget;
         }

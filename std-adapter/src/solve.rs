@@ -6,7 +6,7 @@ use std::time::Instant;
 use serde_json::{json, Value};
 use sesync_core::plan::Plan;
 use sesync_core::solver::{solve_timed, Options, Report, SolveError, Status};
-use sesync_core::trust_region::Clock;
+use sesync_core::trust_region::{Clock, SolveEvent};
 use sesync_core::{Arena, Edge, Graph, Pose};
 
 /// Microseconds since construction, from `std::time::Instant`.
@@ -68,6 +68,31 @@ fn plan_with_edges(graph: &Graph<'_>, opts: &Options) -> Result<(Plan, Vec<Edge>
 
 /// Plan, allocate exactly, solve.
 pub fn solve_graph(graph: &Graph<'_>, opts: &Options) -> Result<HostSolution, SolveError> {
+    solve_graph_observed(graph, opts, &mut |_| {})
+}
+
+/// The wall clock, forwarding the solver's events (staircase level, trust-region iteration,
+/// verification) to a callback.
+struct Observed<'f> {
+    clock: WallClock,
+    on_event: &'f mut dyn FnMut(SolveEvent),
+}
+
+impl Clock for Observed<'_> {
+    fn micros(&mut self) -> u64 {
+        self.clock.micros()
+    }
+    fn event(&mut self, event: SolveEvent) {
+        (self.on_event)(event);
+    }
+}
+
+/// [`solve_graph`], with the solver's events passed to `on_event` as they happen.
+pub fn solve_graph_observed(
+    graph: &Graph<'_>,
+    opts: &Options,
+    on_event: &mut dyn FnMut(SolveEvent),
+) -> Result<HostSolution, SolveError> {
     let t0 = Instant::now();
     let (plan, mut edge_scratch) = plan_with_edges(graph, opts)?;
     let plan_s = t0.elapsed().as_secs_f64();
@@ -78,7 +103,10 @@ pub fn solve_graph(graph: &Graph<'_>, opts: &Options) -> Result<HostSolution, So
     let mut poses = vec![Pose::identity(graph.d()); graph.n()];
     let mut components = vec![empty_report(); plan.components];
     edge_scratch.truncate(plan.edge_scratch);
-    let mut clock = WallClock::new();
+    let mut clock = Observed {
+        clock: WallClock::new(),
+        on_event,
+    };
     let (report, _count) = solve_timed(
         graph,
         opts,

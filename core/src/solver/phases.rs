@@ -7,7 +7,7 @@ use super::{Preconditioner, SolveError};
 use crate::certificate::{min_eigenpair, test_shift, EigScratch, ShiftTest};
 use crate::graph::Edge;
 use crate::matrices::{objective, Analysis, DataMatrices, Factor};
-use crate::problem::{factor_preconditioner, Clock, SeSync};
+use crate::problem::{factor_preconditioner, Clock, SeSync, SolveEvent};
 use crate::rounding::round_solution;
 use crate::staircase::{escape_saddle, evaluate, usable_curvature, Escape, Levels, StairOptions};
 use crate::stiefel::Shape;
@@ -175,6 +175,7 @@ impl Levels for Phases<'_, '_, '_> {
         counters: &mut Counters,
     ) -> Result<RtrResult, SolveError> {
         let t0 = self.clock.micros();
+        self.clock.event(SolveEvent::Level { rank: shape.r });
         let edges = self.edges();
         let Phases {
             arena,
@@ -223,6 +224,7 @@ impl Levels for Phases<'_, '_, '_> {
         counters: &mut Counters,
     ) -> Result<(f64, bool), SolveError> {
         let t0 = self.clock.micros();
+        self.clock.event(SolveEvent::Verification { rank: shape.r });
         let f = self.evaluate(y, shape, counters)?;
         let (d, n, edges) = (shape.d, shape.n, self.edges());
         self.verify_us += self.clock.micros().saturating_sub(t0);

@@ -9,9 +9,10 @@ use std::process::ExitCode;
 use clap::{Args, Parser, Subcommand};
 use sesync_core::graph::connected_components;
 use sesync_core::solver::{Options, Preconditioner};
+use sesync_core::trust_region::SolveEvent;
 use sesync_std::plot::{Plane, PlotInput};
 use sesync_std::progress::{Mode, Progress, ProgressEvent};
-use sesync_std::solve::{describe_solve_error, report_json, solve_graph, HostSolution};
+use sesync_std::solve::{describe_solve_error, report_json, solve_graph_observed, HostSolution};
 use sesync_std::{read_graph, LoadedGraph, ReadOptions};
 
 /// Exit status for bad input or a failed operation (clap also uses 2 for usage errors).
@@ -346,7 +347,15 @@ fn read_and_solve(
     progress.event(ProgressEvent::Phase(
         "planning and solving (staircase, verification)",
     ));
-    let sol = solve_graph(&g, &args.options())
+    // The solver's own events: staircase level, trust-region iteration, verification.
+    let mut on_event = |e: SolveEvent| {
+        progress.event(match e {
+            SolveEvent::Level { rank } => ProgressEvent::Level { rank },
+            SolveEvent::Iteration { k, grad_norm } => ProgressEvent::Iteration { k, grad_norm },
+            SolveEvent::Verification { .. } => ProgressEvent::Verification,
+        })
+    };
+    let sol = solve_graph_observed(&g, &args.options(), &mut on_event)
         .map_err(|e| format!("{}: {}", file.display(), describe_solve_error(&e)))?;
     Ok((loaded, sol, read_s))
 }
