@@ -63,6 +63,8 @@ pub enum Escape {
     Lifted {
         /// Rayleigh quotient of the direction.
         theta: f64,
+        /// ||grad F|| at the lifted point.
+        grad_norm: f64,
     },
     /// No usable direction (theta: the smallest Ritz value, if the eigen-solver ran).
     Failed {
@@ -136,10 +138,11 @@ pub fn riemannian_staircase<L: Levels>(
 ) -> Result<StairResult, L::Error> {
     let mut r = r0;
     let mut last_theta = None;
+    let mut rtr = opts.rtr;
     loop {
         counters.staircase_levels += 1;
         let shape = Shape { r, d, n };
-        let res = levels.optimize(y, shape, &opts.rtr, counters)?;
+        let res = levels.optimize(y, shape, &rtr, counters)?;
         let (f, proven) = levels.verify(y, shape, opts.eta, counters)?;
         let end = |end| StairResult {
             r,
@@ -167,7 +170,12 @@ pub fn riemannian_staircase<L: Levels>(
             return Ok(end(StairEnd::Budget));
         }
         match levels.escape(y, shape, f, opts, eig_budget, counters)? {
-            Escape::Lifted { theta } => last_theta = Some(theta),
+            Escape::Lifted { theta, grad_norm } => {
+                last_theta = Some(theta);
+                // Near a saddle with small curvature the lifted point's gradient can be below the
+                // tolerance: the next level's trust region must still move off it.
+                rtr.grad_tol = opts.rtr.grad_tol.min(0.1 * grad_norm);
+            }
             Escape::Failed { theta } => {
                 last_theta = theta.or(last_theta);
                 return Ok(StairResult {
@@ -189,8 +197,10 @@ pub fn usable_curvature(theta: f64, eta: f64) -> bool {
 
 /// Lift Y (cost `f0`) to rank r + 1 along the unit eigenvector `v` (d n entries):
 /// Y+ = retract([Y; 0], alpha [0; v^T]), halving alpha until the cost decreases and the gradient is
-/// large enough for the trust region to move. `y2` and `dir` need (r + 1) d n entries each.
-/// On failure `y` holds the unlifted point again.
+/// large enough for the trust region to move; failing that, the largest step that decreased the
+/// cost (its gradient is then below `grad_tol`, and the caller tightens the next trust region).
+/// Returns the gradient norm at Y+, or `None` (no step decreased the cost: `y` holds the unlifted
+/// point again). `y2` and `dir` need (r + 1) d n entries each.
 #[allow(clippy::too_many_arguments)]
 pub fn escape_saddle<P: Problem>(
     problem: &mut P,
@@ -203,7 +213,7 @@ pub fn escape_saddle<P: Problem>(
     y2: &mut [f64],
     dir: &mut [f64],
     counters: &mut Counters,
-) -> Result<bool, OptError> {
+) -> Result<Option<f64>, OptError> {
     let (r, d, n) = (shape.r, shape.d, shape.n);
     let up = Shape { r: r + 1, d, n };
     let len = up.len();
@@ -211,6 +221,8 @@ pub fn escape_saddle<P: Problem>(
     lift(&y[..shape.len()], shape, r + 1, y2);
     let alpha_min: f64 = 1e-6;
     let mut alpha = (16.0 * alpha_min).max(10.0 * grad_tol / libm::fabs(theta));
+    // The largest step that decreased the cost, and its gradient norm.
+    let mut fallback: Option<(f64, f64)> = None;
     while alpha >= alpha_min {
         // Direction [0; alpha v^T] in the lifted space (tangent: Y+_i^T dot_i = 0).
         dir.fill(0.0);
@@ -232,9 +244,20 @@ pub fn escape_saddle<P: Problem>(
             gsq += x * x;
         }
         if f < f0 && libm::sqrt(gsq) > grad_tol {
-            return Ok(true);
+            return Ok(Some(libm::sqrt(gsq)));
+        }
+        if f < f0 && fallback.is_none() && gsq > 0.0 {
+            fallback = Some((alpha, libm::sqrt(gsq)));
         }
         alpha *= 0.5;
+    }
+    if let Some((alpha, g)) = fallback {
+        dir.fill(0.0);
+        for c in 0..d * n {
+            dir[c * (r + 1) + r] = alpha * v[c];
+        }
+        retract(y2, dir, up, &mut y[..len])?;
+        return Ok(Some(g));
     }
     // Restore the unlifted point.
     for c in 0..d * n {
@@ -242,7 +265,7 @@ pub fn escape_saddle<P: Problem>(
             y[c * r + k] = y2[c * (r + 1) + k];
         }
     }
-    Ok(false)
+    Ok(None)
 }
 
 /// F(Y) at `y`, with Y Q~ left in `yq` and Lambda = SymBlockDiag(Y^T Y Q~) in `lambda`.

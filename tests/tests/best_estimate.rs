@@ -72,3 +72,22 @@ fn certified_results_are_not_refined() {
     assert!(r.certified);
     assert_eq!(r.cost, r.rounded_cost);
 }
+
+/// Small, very noisy cubes (8 poses, 70 to 100 degrees of rotation noise) where the saddle escape
+/// used to give up (eigen_solver_failed, one max_rank_reached): block size 1 LOBPCG converged to
+/// a Ritz value that was not the smallest, and near saddles of small curvature no step had a
+/// gradient above the trust region's tolerance. All now reach a solved relaxation.
+#[test]
+fn noisy_small_graphs_reach_a_solved_relaxation() {
+    for (kappa, seed) in [(0.25, 8u64), (0.1, 25), (0.1, 28), (0.1, 29)] {
+        let c = cube(&CubeParams {
+            p_lc: 0.5,
+            kappa,
+            ..CubeParams::new(3, 2, seed)
+        });
+        let g = Graph::new(3, c.n, &c.edges, &[], &[]).unwrap();
+        let r = solve_graph(&g, &Options::default()).unwrap().report;
+        assert!(r.sdp_certified, "kappa {kappa} seed {seed}: {:?}", r.status);
+        assert!(r.lower_bound <= r.cost && r.lower_bound >= r.sdp_value - 1e-3 * r.sdp_value.abs());
+    }
+}

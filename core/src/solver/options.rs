@@ -69,7 +69,7 @@ impl Default for Options {
             gap_abs_tol: 1e-9,
             eig_max_iterations: 1000,
             eig_tol: 1e-4,
-            eig_block_size: 1,
+            eig_block_size: 2,
             polish_rounds: 3,
             seed: 0x5e5e_5e5e,
             memory_limit: usize::MAX,

@@ -302,12 +302,14 @@ impl Levels for Phases<'_, '_, '_> {
                 dir,
                 counters,
             )?;
-            Ok(if lifted {
-                Escape::Lifted { theta: res.theta }
-            } else {
-                Escape::Failed {
+            Ok(match lifted {
+                Some(grad_norm) => Escape::Lifted {
+                    theta: res.theta,
+                    grad_norm,
+                },
+                None => Escape::Failed {
                     theta: Some(res.theta),
-                }
+                },
             })
         });
         self.verify_us += self.clock.micros().saturating_sub(t0);

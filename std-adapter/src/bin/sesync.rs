@@ -80,7 +80,7 @@ struct SolverArgs {
     #[arg(long)]
     max_hvps: Option<u64>,
     /// LOBPCG block size for the saddle-escape eigen-solver (1 to 5).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = Options::default().eig_block_size)]
     eig_block: usize,
 }
 
