@@ -407,3 +407,44 @@ fn exact_measurements_recover_the_truth() {
         }
     }
 }
+
+/// Work limits are totals over the whole solve (WorkLimits: "in total"), also when the graph has
+/// several components. Found by the pipeline fuzz target (eig_iterations 210 over a limit of 209
+/// on a graph of two components). Known failure outside this crate: `solver/components.rs` gives
+/// every component the whole budget, so a disconnected graph can use up to (components) times
+/// the limits (d = 2 here: rtr_iterations 18 > 10, hvps 115 > 66).
+#[test]
+#[ignore = "core: the work limits apply per connected component (see the doc comment)"]
+fn budgets_hold_in_total_over_components() {
+    for d in [2, 3] {
+        let a = generate(&Spec::new(d, 10, 6, 2.0, 10.0, 71));
+        let b = generate(&Spec::new(d, 9, 5, 2.0, 10.0, 72));
+        let both = disjoint_union(&a, &b);
+        let graph = both.graph();
+        let unlimited = run(&graph, &Options::default(), (0.0, 0)).result.unwrap();
+        let c = unlimited.counters;
+        // Half of what the unlimited solve used: each component alone could stay within it.
+        let limits = WorkLimits {
+            rtr_iterations: (c.rtr_iterations / 2).max(1),
+            hvps: (c.hvps / 2).max(1),
+            cg_iterations: (c.cg_iterations / 2).max(1),
+            ..WorkLimits::UNLIMITED
+        };
+        let opts = Options {
+            limits,
+            ..Options::default()
+        };
+        let r = run(&graph, &opts, (0.0, 0)).result.unwrap();
+        let got = r.counters;
+        println!("d={d}: unlimited {c:?}, limited {got:?} under {limits:?}");
+        assert!(
+            got.rtr_iterations <= limits.rtr_iterations,
+            "{got:?} over {limits:?}"
+        );
+        assert!(got.hvps <= limits.hvps, "{got:?} over {limits:?}");
+        assert!(
+            got.cg_iterations <= limits.cg_iterations,
+            "{got:?} over {limits:?}"
+        );
+    }
+}
