@@ -76,7 +76,7 @@ pub struct WorkLimits {
     pub cg_iterations: u64,
     /// Eigen-solver (LOBPCG) iterations in total, over all saddle escapes.
     pub eig_iterations: u64,
-    /// Wall time in microseconds on the caller's clock, per connected component (u64::MAX: none).
+    /// Wall time in microseconds on the caller's clock, for the whole solve (u64::MAX: none).
     pub time_us: u64,
 }
 

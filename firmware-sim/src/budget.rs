@@ -19,7 +19,7 @@
 //! - memory: `arena_bytes`, `stack_bytes`, `max_vertices`, `max_edges`, `line_bytes` (512),
 //!   `edge_scratch` (0: connected graphs only), `max_components` (1);
 //! - compute: `r_max` (10), `rtr_iterations`, `hvps`, `cg_iterations` (unlimited), `eig_iterations`
-//!   (1000 per possible saddle escape), `time_ms` (unlimited; per connected component);
+//!   (1000 per possible saddle escape), `time_ms` (unlimited; for the whole solve);
 //! - expectations: `must_certify`, `must_sdp_certify` (false), `max_relative_gap`, `golden_cost`,
 //!   `golden_status`, `golden_rel_tol` (1e-9), `reference_cost` (an external value, reported),
 //!   `reference_rel_tol` (checked only when set).
@@ -104,15 +104,15 @@ pub struct Budget {
     pub max_components: usize,
     /// Largest staircase rank.
     pub r_max: usize,
-    /// Trust-region iterations (per connected component; `u64::MAX`: unlimited).
+    /// Trust-region iterations (in total over all components; `u64::MAX`: unlimited).
     pub rtr_iterations: u64,
-    /// Hessian-vector products (per component).
+    /// Hessian-vector products (in total).
     pub hvps: u64,
-    /// tCG iterations (per component).
+    /// tCG iterations (in total).
     pub cg_iterations: u64,
-    /// Eigen-solver iterations (per component).
+    /// Eigen-solver iterations (in total).
     pub eig_iterations: u64,
-    /// Wall time in milliseconds (per component; `u64::MAX`: unlimited).
+    /// Wall time in milliseconds (the whole solve; `u64::MAX`: unlimited).
     pub time_ms: u64,
 }
 

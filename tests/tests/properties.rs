@@ -410,11 +410,9 @@ fn exact_measurements_recover_the_truth() {
 
 /// Work limits are totals over the whole solve (WorkLimits: "in total"), also when the graph has
 /// several components. Found by the pipeline fuzz target (eig_iterations 210 over a limit of 209
-/// on a graph of two components). Known failure outside this crate: `solver/components.rs` gives
-/// every component the whole budget, so a disconnected graph can use up to (components) times
-/// the limits (d = 2 here: rtr_iterations 18 > 10, hvps 115 > 66).
+/// on a graph of two components): `solver/components.rs` gave every component the whole budget
+/// (d = 2 here: rtr_iterations 18 > 10, hvps 115 > 66); now each gets what is left.
 #[test]
-#[ignore = "core: the work limits apply per connected component (see the doc comment)"]
 fn budgets_hold_in_total_over_components() {
     for d in [2, 3] {
         let a = generate(&Spec::new(d, 10, 6, 2.0, 10.0, 71));

@@ -100,6 +100,9 @@ fn solve_components(
     let local = arena.idx(n)?;
     let members = arena.idx(n)?;
     let mut total: Option<Report> = None;
+    // The work limits are totals over the whole solve: each component gets what is left.
+    let start_us = clock.micros();
+    let mut left = *opts;
     for c in 0..count as u32 {
         let (nc, mc) = extract_component(graph, label, c, local, members, edge_scratch)
             .map_err(SolveError::Graph)?;
@@ -110,7 +113,18 @@ fn solve_components(
         }
         let sub = Graph::new(d, nc, &edge_scratch[..mc], &[], &[]).map_err(SolveError::Graph)?;
         let mut scope = arena.scope();
-        let rep = solve_connected_into(&sub, opts, &mut scope, poses, Some(&members[..nc]), clock)?;
+        let rep =
+            solve_connected_into(&sub, &left, &mut scope, poses, Some(&members[..nc]), clock)?;
+        let used = rep.counters;
+        let l = &mut left.limits;
+        l.rtr_iterations = l.rtr_iterations.saturating_sub(used.rtr_iterations);
+        l.hvps = l.hvps.saturating_sub(used.hvps);
+        l.cg_iterations = l.cg_iterations.saturating_sub(used.cg_iterations);
+        l.eig_iterations = l.eig_iterations.saturating_sub(used.eig_iterations);
+        if opts.limits.time_us != u64::MAX {
+            let spent = clock.micros().saturating_sub(start_us);
+            l.time_us = opts.limits.time_us.saturating_sub(spent);
+        }
         let peak = scope.high_water();
         arena.absorb(peak);
         if let Some(slot) = reports.get_mut(c as usize) {

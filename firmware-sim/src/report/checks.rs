@@ -330,7 +330,7 @@ fn plan_checks(g: &mut GraphResult, checks: &mut Vec<Check>, s: &Solved) {
     ));
 }
 
-/// Work: every component's counters against the per-component limits, and the wall time.
+/// Work: the solve's counters (all components) against the limits, and the wall time.
 /// Returns the solve's wall time in milliseconds.
 fn work_checks(
     checks: &mut Vec<Check>,
@@ -348,50 +348,36 @@ fn work_checks(
             s.components, slots
         ),
     ));
-    let per = |name: &'static str, get: &dyn Fn(&Report) -> u64, limit: u64| {
-        let worst = components.iter().map(get).max().unwrap_or(0);
-        Check {
-            name,
-            ok: worst <= limit,
-            fatal: true,
-            detail: format!(
-                "{worst} (worst component) <= {} per component",
-                fmt_lim(lim(limit))
-            ),
-        }
+    // Ranks per component; work limits are totals over the whole solve (all components).
+    let rank = components.iter().map(|c| c.rank as u64).max().unwrap_or(0);
+    checks.push(Check {
+        name: "rank",
+        ok: rank <= b.r_max as u64,
+        fatal: true,
+        detail: format!("{rank} (highest component) <= {}", b.r_max),
+    });
+    let total = |name: &'static str, used: u64, limit: u64| Check {
+        name,
+        ok: used <= limit,
+        fatal: true,
+        detail: format!("{used} (all components) <= {}", fmt_lim(lim(limit))),
     };
-    checks.push(per("rank", &|c: &Report| c.rank as u64, b.r_max as u64));
-    checks.push(per(
-        "rtr_iterations",
-        &|c: &Report| c.counters.rtr_iterations,
-        b.rtr_iterations,
-    ));
-    checks.push(per("hvps", &|c: &Report| c.counters.hvps, b.hvps));
-    checks.push(per(
-        "cg_iterations",
-        &|c: &Report| c.counters.cg_iterations,
-        b.cg_iterations,
-    ));
-    checks.push(per(
-        "eig_iterations",
-        &|c: &Report| c.counters.eig_iterations,
-        b.eig_iterations,
-    ));
+    let c = s.report.counters;
+    checks.push(total("rtr_iterations", c.rtr_iterations, b.rtr_iterations));
+    checks.push(total("hvps", c.hvps, b.hvps));
+    checks.push(total("cg_iterations", c.cg_iterations, b.cg_iterations));
+    checks.push(total("eig_iterations", c.eig_iterations, b.eig_iterations));
     // Wall time of the whole solve call (the solver's phase timings leave out some work, e.g. the
-    // polishing rounds), against the per-component budget times the number of components.
+    // polishing rounds), against the budget for the whole solve.
     let solve_ms = phases.solve_s * 1e3;
-    let allowed = b.time_ms.saturating_mul(s.components.max(1) as u64);
+    let allowed = b.time_ms;
     checks.push(Check {
         name: "time",
         ok: b.time_ms == u64::MAX || solve_ms <= allowed as f64,
         // A hard limit: the solver checks the clock at every trust-region and tCG iteration and in
         // the eigen-solver; rounding and the bound (bounded work) still finish after it runs out.
         fatal: true,
-        detail: format!(
-            "solve {solve_ms:.1} ms <= {} ms ({} per component)",
-            fmt_lim(lim(allowed)),
-            fmt_lim(lim(b.time_ms))
-        ),
+        detail: format!("solve {solve_ms:.1} ms <= {} ms", fmt_lim(lim(allowed))),
     });
     solve_ms
 }
