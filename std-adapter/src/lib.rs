@@ -385,8 +385,9 @@ fn count(bytes: &[u8], opts: &ReadOptions) -> Counts {
         } else if tag == TAG_VERTEX_SE2.as_bytes() || tag == TAG_VERTEX_SE3.as_bytes() {
             c.any_vertex_line = true;
             ids.extend(id(tok.next()));
-        } else if !opts.skip_unknown {
-            // The second pass stops at this line; nothing after it needs room.
+        } else if !opts.skip_unknown && !g2o::is_ignored_tag(tag) {
+            // The second pass stops at this line (an unknown tag, not a standard one the core
+            // skips, such as FIX); nothing after it needs room.
             break;
         }
     }

@@ -172,3 +172,24 @@ fn preconditioner_flag_selects_the_preconditioner() {
     ]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+/// Accepted with a warning: a `FIX` line (the gauge is free in SE-Sync) is skipped without
+/// `--skip-unknown`, warned about once on stderr with its line, and counted in `--json`.
+#[test]
+fn fix_lines_are_skipped_with_one_warning() {
+    let dir = temp_dir("fix");
+    let file = dir.join("fix.g2o");
+    std::fs::write(
+        &file,
+        "EDGE_SE2 0 1 1 0 0 10 0 0 10 0 100\nFIX 0\nEDGE_SE2 1 2 1 0 0 10 0 0 10 0 100\n",
+    )
+    .unwrap();
+    let out = sesync(&["solve".as_ref(), file.as_os_str(), "--json".as_ref()]);
+    assert_eq!(out.status.code(), Some(0), "{out:?}");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["warnings"], 1);
+    assert_eq!(v["edges"], 2);
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("warning") && err.contains("line 2"), "{err}");
+}

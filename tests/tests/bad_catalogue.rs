@@ -314,13 +314,11 @@ fn accepted_files_read_through_sesync_std() {
     }
 }
 
-/// Known failure outside this crate: `sesync_std`'s first pass (`count` in std-adapter/src/lib.rs)
-/// stops at any tag it does not know unless `skip_unknown` is set, so after a `FIX` (or
-/// `PARAMS_SE3OFFSET`, ...) line, which the core skips, the edge buffer and the line buffer are
-/// sized from the lines before it: "edge storage full", or `LineTooLong` where `UnknownTag` is due.
-/// Un-ignore once `count` also skips `sesync_core::g2o::is_ignored_tag` lines.
+/// `sesync_std`'s first pass (`count` in std-adapter/src/lib.rs) used to stop at any tag it did
+/// not know unless `skip_unknown` was set, so after a `FIX` (or `PARAMS_SE3OFFSET`, ...) line,
+/// which the core skips, the buffers were sized from the lines before it; it now counts on past
+/// the standard tags the core skips.
 #[test]
-#[ignore = "std-adapter's pre-count stops at FIX lines (see the doc comment)"]
 fn files_with_ignored_tags_read_through_sesync_std() {
     for r in catalogue().into_iter().filter(|r| r.roomy) {
         let path = bad_dir().join(&r.file);

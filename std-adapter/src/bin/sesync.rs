@@ -366,7 +366,28 @@ fn solve(args: &SolveArgs) -> Result<String, String> {
     let (loaded, sol, read_s) = read_and_solve(&args.file, &args.solver, &mut progress)?;
     let g = loaded.graph();
     let name = args.file.display().to_string();
-    let json = report_json(&g, &sol, read_s);
+    let summary = *loaded.summary();
+    // Accepted with a warning, once each (#9): coupling terms the model does not use, and
+    // standard tags that do not change it.
+    let warn = |what: &str, w: &sesync_core::g2o::LineWarnings| {
+        if w.count > 0 && !args.quiet {
+            eprintln!(
+                "{name}: warning: {} {what} (first at line {})",
+                w.count, w.first_line
+            );
+        }
+    };
+    warn(
+        "edges with an indefinite rotation-translation coupling (only the diagonal blocks are used)",
+        &summary.indefinite_coupling,
+    );
+    warn(
+        "lines with a standard tag that does not change the model, skipped",
+        &summary.ignored_tags,
+    );
+    let mut json = report_json(&g, &sol, read_s);
+    json["warnings"] = summary.warnings().into();
+    json["rounded_cost"] = sol.report.rounded_cost.into();
     progress.event(ProgressEvent::Phase("writing"));
     let cannot = |p: &PathBuf, e: &dyn std::fmt::Display| format!("{}: {e}", p.display());
     if let Some(out) = &args.output {
