@@ -1,0 +1,179 @@
+//! The whole pipeline on small structured graphs with arbitrary numbers: graph validation, the
+//! plan, and a solve in an arena of exactly the planned size, under a small work budget.
+//!
+//! Numbers come from [`Num`], which favours the dangerous ones: NaN, infinities, zero, huge and
+//! tiny magnitudes, and exact copies (degenerate geometry: identical poses, repeated edges). Any
+//! input must give a typed error or a report whose claims hold: budgets respected, high-water
+//! mark within the plan, finite estimates, and a certificate only with a consistent bound.
+#![no_main]
+
+use arbitrary::Arbitrary;
+use libfuzzer_sys::fuzz_target;
+use sesync_core::g2o::{quaternion_to_rotation, rotation_2d};
+use sesync_core::plan::Plan;
+use sesync_core::solver::{solve, Options, Report, Status};
+use sesync_core::trust_region::WorkLimits;
+use sesync_core::{Arena, Edge, Graph, Pose};
+
+/// A number that is often an edge case.
+#[derive(Arbitrary, Debug, Clone, Copy)]
+enum Num {
+    Small(i8),
+    Value(f64),
+    Scaled(i8, i16),
+    Zero,
+    One,
+    Nan,
+    Inf,
+    NegInf,
+    Huge,
+    Tiny,
+}
+
+impl Num {
+    fn get(self) -> f64 {
+        match self {
+            Num::Small(k) => k as f64 / 8.0,
+            Num::Value(x) => x,
+            // mantissa k/16 at 2^e, e in about [-1100, 1100]: subnormals to overflow.
+            Num::Scaled(k, e) => k as f64 / 16.0 * 2f64.powi(e as i32 % 1100),
+            Num::Zero => 0.0,
+            Num::One => 1.0,
+            Num::Nan => f64::NAN,
+            Num::Inf => f64::INFINITY,
+            Num::NegInf => f64::NEG_INFINITY,
+            Num::Huge => 1e300,
+            Num::Tiny => 1e-300,
+        }
+    }
+}
+
+#[derive(Arbitrary, Debug)]
+struct RawEdge {
+    i: u8,
+    j: u8,
+    /// 2D: the angle is q[0]; 3D: the quaternion (normalised by the reader's conversion).
+    q: [Num; 4],
+    t: [Num; 3],
+    kappa: Num,
+    tau: Num,
+    /// Use the rotation matrix built from `q` as given, unnormalised (tests validation).
+    raw_rotation: bool,
+}
+
+#[derive(Arbitrary, Debug)]
+struct Input {
+    three_d: bool,
+    n: u8,
+    edges: Vec<RawEdge>,
+    /// Initial guess: chordal (false) or random with this seed.
+    random_init: Option<u8>,
+    hvps: u16,
+    rtr_iterations: u8,
+    eig_iterations: u8,
+    r_max_extra: u8,
+}
+
+fn rotation(d: usize, e: &RawEdge) -> [f64; 9] {
+    let q = e.q.map(Num::get);
+    if d == 2 {
+        if e.raw_rotation {
+            [q[0], q[1], 0.0, q[2], q[3], 0.0, 0.0, 0.0, 0.0]
+        } else {
+            rotation_2d(q[0])
+        }
+    } else if e.raw_rotation {
+        [q[0], q[1], q[2], q[3], q[0], q[1], q[2], q[3], q[0]]
+    } else {
+        quaternion_to_rotation(q).unwrap_or([f64::NAN; 9])
+    }
+}
+
+fn check(report: &Report, opts: &Options, graph: &Graph<'_>, poses: &[Pose], connected: bool) {
+    let c = report.counters;
+    let l = opts.limits;
+    // Known (tests/tests/properties.rs, budgets_hold_in_total_over_components): on a disconnected
+    // graph every component gets the whole budget, so only connected graphs are held to it here.
+    if connected {
+        assert!(c.hvps <= l.hvps, "{c:?} over {l:?}");
+        assert!(c.rtr_iterations <= l.rtr_iterations, "{c:?} over {l:?}");
+        assert!(c.eig_iterations <= l.eig_iterations, "{c:?} over {l:?}");
+    }
+    if report.certified {
+        assert_eq!(report.status, Status::GloballyOptimal);
+        assert!(report.sdp_certified);
+        assert!(report.lower_bound <= report.cost, "{report:?}");
+    }
+    if report.cost.is_finite() && report.lower_bound.is_finite() && report.sdp_certified {
+        let slack = 1e-9 * report.cost.abs().max(1.0);
+        assert!(report.lower_bound <= report.cost + slack, "{report:?}");
+    }
+    let d = graph.d();
+    for p in &poses[..graph.n()] {
+        assert!(p.r[..d * d].iter().all(|x| x.is_finite()), "{p:?}");
+    }
+}
+
+fuzz_target!(|input: Input| {
+    let d = if input.three_d { 3 } else { 2 };
+    let n = 2 + input.n as usize % 9;
+    let edges: Vec<Edge> = input
+        .edges
+        .iter()
+        .take(24)
+        .map(|e| Edge {
+            i: e.i as u32 % n as u32,
+            j: e.j as u32 % n as u32,
+            r: rotation(d, e),
+            t: e.t.map(Num::get),
+            kappa: e.kappa.get(),
+            tau: e.tau.get(),
+        })
+        .collect();
+    let Ok(graph) = Graph::new(d, n, &edges, &[], &[]) else {
+        return;
+    };
+    let mut opts = Options::default();
+    opts.limits = WorkLimits {
+        hvps: 50 + input.hvps as u64 % 4000,
+        rtr_iterations: 1 + input.rtr_iterations as u64,
+        eig_iterations: 1 + input.eig_iterations as u64 * 4,
+        ..WorkLimits::UNLIMITED
+    };
+    opts.r_max = (opts.r0 + input.r_max_extra as usize % 4).min(opts.r_max);
+    if let Some(seed) = input.random_init {
+        opts.init = sesync_core::solver::Initialization::Random(seed as u64);
+    }
+    let sreq = Plan::scratch_req(d, n, graph.m());
+    let (mut sf, mut si) = (vec![0.0; sreq.f64s], vec![0u32; sreq.idx]);
+    let mut scratch = Arena::new(&mut sf, &mut si);
+    let mut edge_scratch = edges.clone();
+    let Ok(plan) = Plan::compute(&graph, &opts, &mut scratch, &mut edge_scratch) else {
+        return;
+    };
+    let (mut f, mut i) = (vec![0.0; plan.total.f64s], vec![0u32; plan.total.idx]);
+    let mut arena = Arena::new(&mut f, &mut i);
+    let mut poses = vec![Pose::identity(d); n];
+    let mut reports = vec![Report::BLANK; plan.components];
+    edge_scratch.truncate(plan.edge_scratch);
+    let result = solve(
+        &graph,
+        &opts,
+        &mut arena,
+        &mut edge_scratch,
+        &mut poses,
+        &mut reports,
+    );
+    let hw = arena.high_water();
+    assert!(
+        hw.f64s <= plan.total.f64s && hw.idx <= plan.total.idx,
+        "high water {hw:?} above the plan {:?}",
+        plan.total
+    );
+    if let Ok((report, _)) = result {
+        check(&report, &opts, &graph, &poses, plan.components == 1);
+        if let Some(expected) = plan.expected_high_water(&report) {
+            assert_eq!(hw, expected, "{report:?}");
+        }
+    }
+});
