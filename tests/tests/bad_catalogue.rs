@@ -151,14 +151,6 @@ fn std_kind(p: &LoadProblem) -> String {
     }
 }
 
-fn has_ignored_tag(path: &Path) -> bool {
-    let bytes = std::fs::read(path).unwrap();
-    bytes.split(|&b| b == b'\n').any(|l| {
-        let tag = l.trim_ascii().split(|b| b.is_ascii_whitespace()).next();
-        tag.is_some_and(sesync_core::g2o::is_ignored_tag)
-    })
-}
-
 #[test]
 fn the_catalogue_lists_every_file_and_has_at_least_40_errors() {
     let rows = catalogue();
@@ -228,18 +220,13 @@ fn check_std_error(path: &Path, line: usize, kind: &str) {
     assert!(text.starts_with(&prefix), "{text}");
 }
 
-/// The files with ignored tags (`FIX`, `PARAMS_SE3OFFSET`, ...) are left to
-/// [`files_with_ignored_tags_read_through_sesync_std`].
 #[test]
 fn every_bad_file_gives_the_same_error_in_one_line_through_sesync_std() {
     for r in catalogue().into_iter().filter(|r| r.roomy) {
         let Expect::Error { line, kind } = &r.expect else {
             continue;
         };
-        let path = bad_dir().join(&r.file);
-        if !has_ignored_tag(&path) {
-            check_std_error(&path, *line, kind);
-        }
+        check_std_error(&bad_dir().join(&r.file), *line, kind);
     }
 }
 
@@ -301,33 +288,13 @@ fn check_std_accepted(path: &Path, kv: &[(String, String)]) {
     check_accepted(&file, kv, &c);
 }
 
-/// The files with ignored tags are left to [`files_with_ignored_tags_read_through_sesync_std`].
+/// Including the files with ignored tags (`FIX`, ...), which `sesync_std`'s first pass (`count`
+/// in std-adapter/src/lib.rs) once stopped at, sizing the buffers from the lines before them.
 #[test]
 fn accepted_files_read_through_sesync_std() {
     for r in catalogue() {
-        let path = bad_dir().join(&r.file);
         if let Expect::Accept(kv) = &r.expect {
-            if !has_ignored_tag(&path) {
-                check_std_accepted(&path, kv);
-            }
-        }
-    }
-}
-
-/// `sesync_std`'s first pass (`count` in std-adapter/src/lib.rs) used to stop at any tag it did
-/// not know unless `skip_unknown` was set, so after a `FIX` (or `PARAMS_SE3OFFSET`, ...) line,
-/// which the core skips, the buffers were sized from the lines before it; it now counts on past
-/// the standard tags the core skips.
-#[test]
-fn files_with_ignored_tags_read_through_sesync_std() {
-    for r in catalogue().into_iter().filter(|r| r.roomy) {
-        let path = bad_dir().join(&r.file);
-        if !has_ignored_tag(&path) {
-            continue;
-        }
-        match &r.expect {
-            Expect::Accept(kv) => check_std_accepted(&path, kv),
-            Expect::Error { line, kind } => check_std_error(&path, *line, kind),
+            check_std_accepted(&bad_dir().join(&r.file), kv);
         }
     }
 }
@@ -467,7 +434,7 @@ fn the_cli_solves_accepted_files() {
         return;
     };
     for r in catalogue() {
-        let Expect::Accept(_) = &r.expect else {
+        let Expect::Accept(kv) = &r.expect else {
             continue;
         };
         let path = bad_dir().join(&r.file);
@@ -478,14 +445,20 @@ fn the_cli_solves_accepted_files() {
             .output()
             .unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
-        assert_ne!(out.status.code(), Some(101), "{}: panic: {err}", r.file);
-        if has_ignored_tag(&path) {
-            // Blocked by std-adapter's pre-count (see the ignored sesync_std test): not a panic.
-            println!("{}: exit {:?} {}", r.file, out.status.code(), err.trim());
-            continue;
-        }
         assert_eq!(out.status.code(), Some(0), "{}: {err}", r.file);
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
         assert!(v["certified"].as_bool().unwrap(), "{}: {v}", r.file);
+        // The reader's warnings (coupling and ignored tags) are counted in `warnings`, and said
+        // once per kind on stderr.
+        let count = |key: &str| {
+            kv.iter().find(|(k, _)| k == key).map_or(0, |(_, v)| {
+                v.split('@').next().unwrap().parse::<u64>().unwrap()
+            })
+        };
+        let warnings = count("coupling") + count("ignored");
+        assert_eq!(v["warnings"].as_u64(), Some(warnings), "{}: {v}", r.file);
+        let kinds = (count("coupling") > 0) as usize + (count("ignored") > 0) as usize;
+        let said = err.lines().filter(|l| l.contains("warning")).count();
+        assert_eq!(said, kinds, "{}: {err}", r.file);
     }
 }

@@ -89,16 +89,14 @@ fn rotation(d: usize, e: &RawEdge) -> [f64; 9] {
     }
 }
 
-fn check(report: &Report, opts: &Options, graph: &Graph<'_>, poses: &[Pose], connected: bool) {
+fn check(report: &Report, opts: &Options, graph: &Graph<'_>, poses: &[Pose]) {
     let c = report.counters;
     let l = opts.limits;
-    // Known (tests/tests/properties.rs, budgets_hold_in_total_over_components): on a disconnected
-    // graph every component gets the whole budget, so only connected graphs are held to it here.
-    if connected {
-        assert!(c.hvps <= l.hvps, "{c:?} over {l:?}");
-        assert!(c.rtr_iterations <= l.rtr_iterations, "{c:?} over {l:?}");
-        assert!(c.eig_iterations <= l.eig_iterations, "{c:?} over {l:?}");
-    }
+    // Totals over the whole solve, whatever the number of components (a disconnected graph once
+    // gave every component the whole budget: found here).
+    assert!(c.hvps <= l.hvps, "{c:?} over {l:?}");
+    assert!(c.rtr_iterations <= l.rtr_iterations, "{c:?} over {l:?}");
+    assert!(c.eig_iterations <= l.eig_iterations, "{c:?} over {l:?}");
     if report.certified {
         assert_eq!(report.status, Status::GloballyOptimal);
         assert!(report.sdp_certified);
@@ -171,7 +169,7 @@ fuzz_target!(|input: Input| {
         plan.total
     );
     if let Ok((report, _)) = result {
-        check(&report, &opts, &graph, &poses, plan.components == 1);
+        check(&report, &opts, &graph, &poses);
         if let Some(expected) = plan.expected_high_water(&report) {
             assert_eq!(hw, expected, "{report:?}");
         }
