@@ -107,8 +107,12 @@ fn solve_components(
         let (nc, mc) = extract_component(graph, label, c, local, members, edge_scratch)
             .map_err(SolveError::Graph)?;
         if mc == 0 {
-            // An isolated pose: nothing constrains it; it keeps the identity (its own gauge).
+            // An isolated pose: nothing constrains it; it keeps the identity (its own gauge), which
+            // is optimal (cost 0) and proven so trivially.
             poses[members[0] as usize] = Pose::identity(d);
+            if let Some(slot) = reports.get_mut(c as usize) {
+                *slot = Report::ISOLATED;
+            }
             continue;
         }
         let sub = Graph::new(d, nc, &edge_scratch[..mc], &[], &[]).map_err(SolveError::Graph)?;

@@ -95,6 +95,25 @@ pub struct Report {
 }
 
 impl Report {
+    /// The report of an isolated pose (a component without edges): cost 0, proven optimal.
+    pub const ISOLATED: Report = Report {
+        status: Status::GloballyOptimal,
+        sdp_certified: true,
+        certified: true,
+        allowed_gap: 0.0,
+        cost: 0.0,
+        rounded_cost: 0.0,
+        sdp_value: 0.0,
+        lower_bound: 0.0,
+        proven_eta: 0.0,
+        rounding_floor: 0.0,
+        rigorous_lower_bound: 0.0,
+        polish_rounds: 0,
+        gap: 0.0,
+        relative_gap: 0.0,
+        ..Report::BLANK
+    };
+
     /// A placeholder (no solve yet): nothing certified, no bound, zero work.
     pub const BLANK: Report = Report {
         status: Status::BudgetExhausted,
