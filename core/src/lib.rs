@@ -12,6 +12,8 @@
 //! `static` buffers instead of these arrays):
 //!
 //! ```
+//! # fn main() -> Result<(), String> {
+//! # let e = |e: &dyn core::fmt::Debug| format!("{e:?}");
 //! use sesync_core::g2o::{read_g2o, ReadOptions, DEFAULT_LINE_CAPACITY};
 //! use sesync_core::graph::{id_table_len, Edge, GraphStorage, Pose};
 //! use sesync_core::plan::Plan;
@@ -24,27 +26,31 @@
 //! let (mut edges, mut ids) = ([Edge::ZERO; M], [0u64; N]);
 //! let mut table = [0u32; id_table_len(N)];
 //! let mut line = [0u8; DEFAULT_LINE_CAPACITY];
-//! let mut storage = GraphStorage::new(&mut edges, &mut ids, &mut [], &mut table).unwrap();
-//! read_g2o(bytes, &mut line, &mut storage, &ReadOptions::default()).unwrap();
-//! let graph = storage.finish().unwrap();
+//! let mut storage = GraphStorage::new(&mut edges, &mut ids, &mut [], &mut table).map_err(|x| e(&x))?;
+//! read_g2o(bytes, &mut line, &mut storage, &ReadOptions::default()).map_err(|x| e(&x))?;
+//! let graph = storage.finish().map_err(|x| e(&x))?;
 //!
 //! // Firmware defaults; the staircase climbs only as high as the arena holds.
 //! let opts = Options { r_max: 3, ..Options::firmware(graph.d()) };
 //! // The plan, in scratch (on a target: the same static arena, before the solve).
 //! let need = Plan::scratch_req(graph.d(), graph.n(), graph.m());
 //! let (mut sf, mut si) = (vec![0.0; need.f64s], vec![0u32; need.idx]);
-//! let plan = Plan::compute(&graph, &opts, &mut Arena::new(&mut sf, &mut si), &mut []).unwrap();
+//! let mut scratch = Arena::new(&mut sf, &mut si);
+//! let plan = Plan::compute(&graph, &opts, &mut scratch, &mut []).map_err(|x| e(&x))?;
 //! // An arena of exactly the plan (a `static` sized from `firmware-sim plan` on a target).
 //! let (mut f, mut i) = (vec![0.0; plan.total.f64s], vec![0u32; plan.total.idx]);
 //! let mut arena = Arena::new(&mut f, &mut i);
 //! let mut poses = [Pose::IDENTITY; N];
-//! let (report, _) = solve(&graph, &opts, &mut arena, &mut [], &mut poses, &mut []).unwrap();
+//! let (report, _) =
+//!     solve(&graph, &opts, &mut arena, &mut [], &mut poses, &mut []).map_err(|x| e(&x))?;
 //!
 //! // The certificate: proven globally optimal within the gap it allows, with a true bound.
 //! assert_eq!(report.status, Status::GloballyOptimal);
 //! assert!(report.certified && report.lower_bound <= report.cost);
 //! assert!(report.cost - report.lower_bound <= report.allowed_gap);
 //! assert_eq!(arena.high_water(), plan.total); // the plan was exact
+//! # Ok(())
+//! # }
 //! ```
 #![no_std]
 #![forbid(unsafe_code)]
