@@ -14,10 +14,12 @@ pub enum Buffer {
     IdTable,
     /// The reader's line buffer.
     Line,
-    /// The f64 part of a workspace.
+    /// The f64 elements of a workspace.
     F64,
-    /// The index part of a workspace.
+    /// The index elements of a workspace.
     Index,
+    /// A workspace as a whole (counts in bytes).
+    Workspace,
     /// An output buffer supplied by the caller.
     Output,
 }

@@ -34,12 +34,12 @@
 //! let opts = Options { r_max: 3, ..Options::firmware(graph.d()) };
 //! // The plan, in scratch (on a target: the same static arena, before the solve).
 //! let need = Plan::scratch_req(graph.d(), graph.n(), graph.m());
-//! let (mut sf, mut si) = (vec![0.0; need.f64s], vec![0u32; need.idx]);
-//! let mut scratch = Arena::new(&mut sf, &mut si);
+//! let mut sf = vec![0.0; need.buffer_len()];
+//! let mut scratch = Arena::new(&mut sf);
 //! let plan = Plan::compute(&graph, &opts, &mut scratch, &mut []).map_err(|x| e(&x))?;
 //! // An arena of exactly the plan (a `static` sized from `firmware-sim plan` on a target).
-//! let (mut f, mut i) = (vec![0.0; plan.total.f64s], vec![0u32; plan.total.idx]);
-//! let mut arena = Arena::new(&mut f, &mut i);
+//! let mut f = vec![0.0; plan.total.buffer_len()];
+//! let mut arena = Arena::new(&mut f);
 //! let mut poses = [Pose::IDENTITY; N];
 //! let (report, _) =
 //!     solve(&graph, &opts, &mut arena, &mut [], &mut poses, &mut []).map_err(|x| e(&x))?;
@@ -48,7 +48,7 @@
 //! assert_eq!(report.status, Status::GloballyOptimal);
 //! assert!(report.certified && report.lower_bound <= report.cost);
 //! assert!(report.cost - report.lower_bound <= report.allowed_gap);
-//! assert_eq!(arena.high_water(), plan.total); // the plan was exact
+//! assert_eq!(arena.high_water().bytes(), plan.total.bytes()); // the plan was exact
 //! # Ok(())
 //! # }
 //! ```

@@ -72,16 +72,13 @@ impl Plan {
         })
     }
 
-    /// The largest rank whose plan fits `avail` (both buffers) and `limit_bytes`, if r0's does.
-    pub fn fit(&self, avail: Req, limit_bytes: usize) -> Option<usize> {
+    /// The largest rank whose plan fits `avail_bytes` and `limit_bytes`, if r0's does.
+    pub fn fit(&self, avail_bytes: usize, limit_bytes: usize) -> Option<usize> {
         (0..=self.r_max.min(crate::dense::MAX_SMALL))
             .rev()
             .find(|&r| {
                 let t = self.by_rank[r];
-                t != Req::EMPTY
-                    && t.f64s <= avail.f64s
-                    && t.idx <= avail.idx
-                    && t.bytes() <= limit_bytes
+                t != Req::EMPTY && t.bytes() <= avail_bytes.min(limit_bytes)
             })
     }
 

@@ -84,8 +84,7 @@ fn run(
     rel_tol: f64,
 ) -> (EigResult, Vec<f64>, Counters) {
     let mut f = vec![0.0; eig_req(d, n, b).f64s];
-    let mut idx: Vec<u32> = vec![];
-    let mut arena = Arena::new(&mut f, &mut idx);
+    let mut arena = Arena::new(&mut f);
     let mut scratch = EigScratch::new(d, n, b, &mut arena).expect("eig_req is enough");
     let mut counters = Counters::default();
     let r = min_eigenpair(

@@ -117,9 +117,9 @@ fn random_block_spd(rng: &mut Rng, nb: usize, b: usize, p: f64) -> Sym {
     m
 }
 
-/// Buffers large enough for `req`.
-fn buffers(req: Req) -> (Vec<f64>, Vec<u32>) {
-    (vec![0.0; req.f64s], vec![0; req.idx])
+/// A buffer large enough for `req`.
+fn buffer(req: Req) -> Vec<f64> {
+    vec![0.0; req.buffer_len()]
 }
 
 /// P A P^T as a dense matrix.
@@ -173,17 +173,17 @@ fn check_matrix(m: &Sym, ordering: Ordering<'_>, rng: &mut Rng) {
     let (cp, ri, v) = m.upper();
     let a = CscRef::new(n, n, &cp, &ri, &v);
     let total = SymbolicCholesky::total_req(n, ri.len());
-    let (mut fb, mut ib) = buffers(total.and(Req::f64s(0)));
-    let mut arena = Arena::new(&mut fb, &mut ib);
+    let mut fb = buffer(total.and(Req::f64s(0)));
+    let mut arena = Arena::new(&mut fb);
     let sym = SymbolicCholesky::analyze_with(a, ordering, &mut arena).expect("analyze");
-    assert!(arena.high_water().idx <= total.idx);
+    assert!(arena.high_water().bytes() <= total.bytes());
     assert_eq!(
         arena.in_use(),
         SymbolicCholesky::persistent_req(n, ri.len())
     );
     let nreq = NumericCholesky::req(&sym);
-    let (mut fb2, mut ib2) = buffers(nreq);
-    let mut arena2 = Arena::new(&mut fb2, &mut ib2);
+    let mut fb2 = buffer(nreq);
+    let mut arena2 = Arena::new(&mut fb2);
     let mut num = NumericCholesky::new(&sym, &mut arena2).expect("numeric");
     assert_eq!(arena2.in_use(), nreq, "req is exact");
     num.factor(&sym, &v).expect("factor");
@@ -298,11 +298,11 @@ fn with_factor<R>(
     let n = m.n;
     let (cp, ri, v) = m.upper();
     let a = CscRef::new(n, n, &cp, &ri, &v);
-    let (mut fb, mut ib) = buffers(SymbolicCholesky::total_req(n, ri.len()));
-    let mut arena = Arena::new(&mut fb, &mut ib);
+    let mut fb = buffer(SymbolicCholesky::total_req(n, ri.len()));
+    let mut arena = Arena::new(&mut fb);
     let sym = SymbolicCholesky::analyze_with(a, ordering, &mut arena).unwrap();
-    let (mut fb2, mut ib2) = buffers(NumericCholesky::req(&sym));
-    let mut arena2 = Arena::new(&mut fb2, &mut ib2);
+    let mut fb2 = buffer(NumericCholesky::req(&sym));
+    let mut arena2 = Arena::new(&mut fb2);
     let mut num = NumericCholesky::new(&sym, &mut arena2).unwrap();
     f(&sym, &mut num, &v)
 }
@@ -357,8 +357,8 @@ fn compact_analysis_fills_in_place() {
     let req = SymbolicCholesky::persistent_req_of(n, ri.len(), false)
         .and(SymbolicCholesky::analyze_req(n, ri.len()));
     assert!(req.idx < SymbolicCholesky::total_req(n, ri.len()).idx);
-    let (mut fb, mut ib) = buffers(req);
-    let mut arena = Arena::new(&mut fb, &mut ib);
+    let mut fb = buffer(req);
+    let mut arena = Arena::new(&mut fb);
     let slots = SymbolicSlots::carve(n, ri.len(), false, &mut arena).unwrap();
     let kept = arena.in_use();
     let sym = {
@@ -370,8 +370,8 @@ fn compact_analysis_fills_in_place() {
     assert_eq!(arena.in_use(), kept);
     assert!(!sym.has_map());
     assert_eq!(sym.nnz_a(), ri.len());
-    let (mut fb2, mut ib2) = buffers(NumericCholesky::req(&sym));
-    let mut arena2 = Arena::new(&mut fb2, &mut ib2);
+    let mut fb2 = buffer(NumericCholesky::req(&sym));
+    let mut arena2 = Arena::new(&mut fb2);
     let mut num = NumericCholesky::new(&sym, &mut arena2).unwrap();
     // Scattering needs the map.
     assert_eq!(num.factor(&sym, &v), Err(SparseError::SymbolicMismatch));
@@ -497,11 +497,11 @@ fn zero_diagonal_missing_entry() {
     let ri = [0u32, 0];
     let v = [1.0, 0.5];
     let a = CscRef::new(2, 2, &cp, &ri, &v);
-    let (mut fb, mut ib) = buffers(SymbolicCholesky::total_req(2, 2));
-    let mut arena = Arena::new(&mut fb, &mut ib);
+    let mut fb = buffer(SymbolicCholesky::total_req(2, 2));
+    let mut arena = Arena::new(&mut fb);
     let sym = SymbolicCholesky::analyze_natural(a, &mut arena).unwrap();
-    let (mut fb2, mut ib2) = buffers(NumericCholesky::req(&sym));
-    let mut arena2 = Arena::new(&mut fb2, &mut ib2);
+    let mut fb2 = buffer(NumericCholesky::req(&sym));
+    let mut arena2 = Arena::new(&mut fb2);
     let mut num = NumericCholesky::new(&sym, &mut arena2).unwrap();
     assert_eq!(
         num.factor(&sym, &v),
@@ -513,12 +513,12 @@ fn zero_diagonal_missing_entry() {
 fn empty_matrix() {
     let cp = [0u32];
     let a = CscRef::new(0, 0, &cp, &[], &[]);
-    let (mut fb, mut ib) = buffers(SymbolicCholesky::total_req(0, 0));
-    let mut arena = Arena::new(&mut fb, &mut ib);
+    let mut fb = buffer(SymbolicCholesky::total_req(0, 0));
+    let mut arena = Arena::new(&mut fb);
     let sym = SymbolicCholesky::analyze(a, &mut arena).unwrap();
     assert_eq!(sym.nnz_l(), 0);
-    let (mut fb2, mut ib2) = buffers(NumericCholesky::req(&sym));
-    let mut arena2 = Arena::new(&mut fb2, &mut ib2);
+    let mut fb2 = buffer(NumericCholesky::req(&sym));
+    let mut arena2 = Arena::new(&mut fb2);
     let mut num = NumericCholesky::new(&sym, &mut arena2).unwrap();
     num.factor(&sym, &[]).unwrap();
     let mut x: [f64; 0] = [];
@@ -532,9 +532,9 @@ fn arena_too_small_is_typed() {
     let (cp, ri, v) = m.upper();
     let a = CscRef::new(30, 30, &cp, &ri, &v);
     let total = SymbolicCholesky::total_req(30, ri.len());
-    let mut fb = vec![];
-    let mut ib = vec![0u32; total.idx - 1];
-    let mut arena = Arena::new(&mut fb, &mut ib);
+    // One f64 (two indices) short of what the analysis needs.
+    let mut fb = vec![0.0; total.buffer_len() - 1];
+    let mut arena = Arena::new(&mut fb);
     assert!(matches!(
         SymbolicCholesky::analyze(a, &mut arena),
         Err(SparseError::OutOfMemory {
@@ -544,34 +544,20 @@ fn arena_too_small_is_typed() {
     ));
     // Nothing was carved by the failed call.
     assert_eq!(arena.in_use(), Req::EMPTY);
-    let mut ib = vec![0u32; total.idx];
-    let mut arena = Arena::new(&mut fb, &mut ib);
+    let mut fb = vec![0.0; total.buffer_len()];
+    let mut arena = Arena::new(&mut fb);
     let sym = SymbolicCholesky::analyze(a, &mut arena).unwrap();
     let req = NumericCholesky::req(&sym);
-    let mut f2 = vec![0.0; req.f64s - 1];
-    let mut i2 = vec![0u32; req.idx];
-    let mut arena2 = Arena::new(&mut f2, &mut i2);
+    let mut f2 = vec![0.0; req.buffer_len() - 1];
+    let mut arena2 = Arena::new(&mut f2);
     assert!(matches!(
         NumericCholesky::new(&sym, &mut arena2),
-        Err(SparseError::OutOfMemory {
-            buffer: Buffer::F64,
-            ..
-        })
+        Err(SparseError::OutOfMemory { .. })
     ));
-    let mut f2 = vec![0.0; req.f64s];
-    let mut i2 = vec![0u32; req.idx - 1];
-    let mut arena2 = Arena::new(&mut f2, &mut i2);
-    assert!(matches!(
-        NumericCholesky::new(&sym, &mut arena2),
-        Err(SparseError::OutOfMemory {
-            buffer: Buffer::Index,
-            ..
-        })
-    ));
+    assert_eq!(arena2.in_use(), Req::EMPTY);
     // Solve workspace too small.
-    let mut f2 = vec![0.0; req.f64s];
-    let mut i2 = vec![0u32; req.idx];
-    let mut arena2 = Arena::new(&mut f2, &mut i2);
+    let mut f2 = vec![0.0f64; req.buffer_len()];
+    let mut arena2 = Arena::new(&mut f2);
     let mut num = NumericCholesky::new(&sym, &mut arena2).unwrap();
     num.factor(&sym, &v).unwrap();
     let mut x = vec![1.0; 60];
@@ -608,8 +594,8 @@ fn mismatched_symbolic_is_typed() {
 /// Analyze a hand-made pattern, returning the error.
 fn analyze_err(n: usize, cp: &[u32], ri: &[u32]) -> SparseError {
     let a = CscRef::pattern(n, cp, ri);
-    let (mut fb, mut ib) = buffers(SymbolicCholesky::total_req(n + 4, ri.len() + 4));
-    let mut arena = Arena::new(&mut fb, &mut ib);
+    let mut fb = buffer(SymbolicCholesky::total_req(n + 4, ri.len() + 4));
+    let mut arena = Arena::new(&mut fb);
     SymbolicCholesky::analyze(a, &mut arena).unwrap_err()
 }
 
@@ -667,13 +653,13 @@ fn invalid_permutations_are_typed() {
     let m = random_spd(&mut rng, 6, 0.5);
     let (cp, ri, _) = m.upper();
     let a = CscRef::pattern(6, &cp, &ri);
-    let (mut fb, mut ib) = buffers(SymbolicCholesky::total_req(6, ri.len()));
+    let mut fb = buffer(SymbolicCholesky::total_req(6, ri.len()));
     for perm in [
         vec![0u32, 1, 2, 3, 4],
         vec![0, 1, 2, 3, 4, 6],
         vec![0, 1, 2, 3, 4, 4],
     ] {
-        let mut arena = Arena::new(&mut fb, &mut ib);
+        let mut arena = Arena::new(&mut fb);
         assert!(matches!(
             SymbolicCholesky::analyze_with_perm(a, &perm, &mut arena),
             Err(SparseError::InvalidPermutation { .. })
@@ -778,19 +764,18 @@ fn amd_is_a_permutation_and_reduces_arrow_fill() {
     }
     let a = CscRef::pattern(n, &cp, &ri);
     let req = amd::order_req(n, ri.len());
-    let mut ib = vec![0u32; req.idx];
-    let mut fb = vec![];
-    let mut arena = Arena::new(&mut fb, &mut ib);
+    let mut fb = buffer(req);
+    let mut arena = Arena::new(&mut fb);
     let mut perm = vec![0u32; n];
     amd::order(&a, &mut perm, &mut arena).unwrap();
-    assert!(arena.high_water().idx <= req.idx);
+    assert!(arena.high_water().bytes() <= req.bytes());
     assert_eq!(arena.in_use(), Req::EMPTY);
     let mut sorted = perm.clone();
     sorted.sort();
     assert_eq!(sorted, (0..n as u32).collect::<Vec<_>>());
     assert_eq!(perm[n - 1], 0, "hub last");
-    let (mut fb, mut ib) = buffers(SymbolicCholesky::total_req(n, ri.len()));
-    let mut arena = Arena::new(&mut fb, &mut ib);
+    let mut fb = buffer(SymbolicCholesky::total_req(n, ri.len()));
+    let mut arena = Arena::new(&mut fb);
     let sym = SymbolicCholesky::analyze(a, &mut arena).unwrap();
     assert_eq!(sym.nnz_l(), n - 1);
 }
@@ -814,11 +799,11 @@ fn amd_on_grids_is_sane() {
             cp.push(ri.len() as u32);
         }
         let a = CscRef::pattern(n, &cp, &ri);
-        let (mut fb, mut ib) = buffers(SymbolicCholesky::total_req(n, ri.len()));
-        let mut arena = Arena::new(&mut fb, &mut ib);
+        let mut fb = buffer(SymbolicCholesky::total_req(n, ri.len()));
+        let mut arena = Arena::new(&mut fb);
         let amd = SymbolicCholesky::analyze(a, &mut arena).unwrap();
-        let (mut fb2, mut ib2) = buffers(SymbolicCholesky::total_req(n, ri.len()));
-        let mut arena = Arena::new(&mut fb2, &mut ib2);
+        let mut fb2 = buffer(SymbolicCholesky::total_req(n, ri.len()));
+        let mut arena = Arena::new(&mut fb2);
         let nat = SymbolicCholesky::analyze_natural(a, &mut arena).unwrap();
         let (fa, fnat) = (amd.nnz_l(), nat.nnz_l());
         assert!(fa <= fnat, "k={k}: amd {fa} natural {fnat}");
@@ -854,8 +839,8 @@ fn larger_random_graphs_exercise_compaction() {
         let (cp, ri, v) = m.upper();
         let a = CscRef::new(n, n, &cp, &ri, &v);
         let req = amd::order_req(n, ri.len());
-        let mut ib = vec![0u32; req.idx];
-        let mut arena = Arena::new(&mut [], &mut ib);
+        let mut fb = buffer(req);
+        let mut arena = Arena::new(&mut fb);
         let mut perm = vec![0u32; n];
         let info = amd::order(&a, &mut perm, &mut arena).unwrap();
         compactions += info.compactions;
@@ -874,8 +859,8 @@ fn larger_random_graphs_exercise_compaction() {
                 .fold(0.0, f64::max);
             assert!(err < 1e-10, "residual {err}");
             // The analysis' own AMD run gives the same order (deterministic).
-            let (mut fb2, mut ib2) = buffers(SymbolicCholesky::total_req(n, v.len()));
-            let mut arena2 = Arena::new(&mut fb2, &mut ib2);
+            let mut fb2 = buffer(SymbolicCholesky::total_req(n, v.len()));
+            let mut arena2 = Arena::new(&mut fb2);
             let s2 = SymbolicCholesky::analyze(a, &mut arena2).unwrap();
             assert_eq!(s2.perm(), &perm[..]);
             assert_eq!(s2.nnz_l(), sym.nnz_l());
@@ -1242,12 +1227,11 @@ fn fill_and_factor(
 #[test]
 fn backward_error_bound_covers_the_exact_residual() {
     let mut rng = Rng(2024);
-    let mut fb = vec![0.0; 1 << 18];
-    let mut ib = vec![0u32; 1 << 18];
+    let mut fb = vec![0.0; 3 << 17];
     for n in [4usize, 9, 16] {
         let d = 2;
         let edges = ring_edges(n, &mut rng);
-        let mut arena = Arena::new(&mut fb, &mut ib);
+        let mut arena = Arena::new(&mut fb);
         let mut f = certificate_factor((d, n), &edges, &mut arena);
         let lambda = vec![0.0; n * d * d];
         let c = fill_and_factor(&mut f, (d, n), &edges, &lambda, 0.1);
@@ -1296,9 +1280,8 @@ fn nan_row_bounds_make_the_floor_infinite() {
     let mut rng = Rng(5);
     let (d, n) = (2, 8);
     let edges = ring_edges(n, &mut rng);
-    let mut fb = vec![0.0; 1 << 16];
-    let mut ib = vec![0u32; 1 << 16];
-    let mut arena = Arena::new(&mut fb, &mut ib);
+    let mut fb = vec![0.0; 3 << 15];
+    let mut arena = Arena::new(&mut fb);
     let mut f = certificate_factor((d, n), &edges, &mut arena);
     let lambda = vec![0.0; n * d * d];
     fill_and_factor(&mut f, (d, n), &edges, &lambda, 0.1);

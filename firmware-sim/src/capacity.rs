@@ -147,9 +147,8 @@ impl Choice {
 pub fn plan_graph(graph: &Graph<'_>, choice: &Choice) -> Result<(Plan, Req), String> {
     let opts = choice.options(graph.d());
     let scratch = Plan::scratch_req(graph.d(), graph.n(), graph.m());
-    let mut f = vec![0.0f64; scratch.f64s];
-    let mut i = vec![0u32; scratch.idx];
-    let mut arena = Arena::new(&mut f, &mut i);
+    let mut f = vec![0.0f64; scratch.buffer_len()];
+    let mut arena = Arena::new(&mut f);
     let mut edge_scratch = graph.edges().to_vec();
     let plan = Plan::compute(graph, &opts, &mut arena, &mut edge_scratch)
         .map_err(|e| describe_solve_error(&e))?;

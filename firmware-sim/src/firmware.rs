@@ -136,26 +136,14 @@ impl Ram {
     }
 }
 
-/// Split the arena for `req`: the f64 part first, then the index part (reinterpreted from the same
-/// words), spare room shared in the proportion of `req`'s bytes. `None` when `req` does not fit.
-pub fn split(buf: &mut [f64], req: Req) -> Option<(&mut [f64], &mut [u32])> {
-    let idx_words = req.idx.div_ceil(2);
-    let need = req.f64s.checked_add(idx_words)?;
-    if need > buf.len() {
-        return None;
-    }
-    let spare = buf.len() - need;
-    let bytes = req.bytes().max(1) as u128;
-    let extra_f = (spare as u128 * (req.f64s as u128 * 8) / bytes) as usize;
-    let (f, i) = buf.split_at_mut(req.f64s + extra_f.min(spare));
-    Some((f, bytemuck::cast_slice_mut(i)))
+/// The arena itself when it holds `req` (f64s and indices share its words), else `None`.
+pub fn holding(buf: &mut [f64], req: Req) -> Option<&mut [f64]> {
+    (req.buffer_len() <= buf.len()).then_some(buf)
 }
 
-/// Bytes an arena needs to hold `req` under [`split`] (the index part rounded to whole words).
+/// Bytes an arena needs to hold `req` (whole f64 words).
 pub fn arena_bytes_for(req: Req) -> usize {
-    req.f64s
-        .saturating_add(req.idx.div_ceil(2))
-        .saturating_mul(8)
+    req.buffer_len().saturating_mul(8)
 }
 
 /// What was read.
@@ -182,8 +170,6 @@ pub struct Solved {
     pub scratch_high_water: Req,
     /// High-water mark of the solve.
     pub high_water: Req,
-    /// Capacities the arena was split into for the solve.
-    pub split: Req,
     /// Combined report.
     pub report: Report,
     /// Connected components.
@@ -319,13 +305,13 @@ fn firmware(
     // Plan in the arena (the planner's scratch is the same memory the solve will use).
     let scratch_req = Plan::scratch_req(info.d, info.n, info.m);
     let (plan, scratch_high_water) = {
-        let Some((f, i)) = split(arena, scratch_req) else {
+        let Some(f) = holding(arena, scratch_req) else {
             return done(Outcome::ScratchDoesNotFit {
                 info,
                 needed: scratch_req,
             });
         };
-        let mut scratch = Arena::new(f, i);
+        let mut scratch = Arena::new(f);
         match Plan::compute(&graph, opts, &mut scratch, edge_scratch) {
             Ok(p) => (p, scratch.high_water()),
             Err(error) => return done(Outcome::Plan { info, error }),
@@ -335,19 +321,15 @@ fn firmware(
     let t2 = Instant::now();
     phases.plan_s = (t2 - t1).as_secs_f64();
 
-    // Solve in the same arena, split in the plan's proportions.
-    let Some((f, i)) = split(arena, plan.total) else {
+    // Solve in the same arena.
+    let Some(f) = holding(arena, plan.total) else {
         return done(Outcome::DoesNotFit {
             info,
             plan,
             scratch_high_water,
         });
     };
-    let split_caps = Req {
-        f64s: f.len(),
-        idx: i.len(),
-    };
-    let mut ws = Arena::new(f, i);
+    let mut ws = Arena::new(f);
     let es = plan.edge_scratch.min(edge_scratch.len());
     let out = poses.get_mut(..info.n).unwrap_or(&mut []);
     let mut clock = InstantClock::new();
@@ -367,7 +349,6 @@ fn firmware(
             plan,
             scratch_high_water,
             high_water: ws.high_water(),
-            split: split_caps,
             report,
             components,
         })),

@@ -18,9 +18,8 @@ fn main() {
         }
     };
     let graph = g.graph();
-    let mut f = vec![0.0f64; 40_000_000];
-    let mut i = vec![0u32; 20_000_000];
-    let mut arena = Arena::new(&mut f, &mut i);
+    let mut f = vec![0.0f64; 50_000_000];
+    let mut arena = Arena::new(&mut f);
     let mut poses = vec![Pose::IDENTITY; graph.n()];
     let mut edges = vec![graph.edges()[0]; graph.m()];
     let mut reps = vec![];
@@ -28,9 +27,8 @@ fn main() {
     if let Some(p) = std::env::var("POLISH").ok().and_then(|p| p.parse().ok()) {
         o.polish_rounds = p;
     }
-    let mut pf = vec![0.0f64; 40_000_000];
-    let mut pi = vec![0u32; 20_000_000];
-    let mut scratch = Arena::new(&mut pf, &mut pi);
+    let mut pf = vec![0.0f64; 50_000_000];
+    let mut scratch = Arena::new(&mut pf);
     let plan = sesync_core::plan::Plan::compute(&graph, &o, &mut scratch, &mut edges);
     if let Ok(p) = &plan {
         println!(

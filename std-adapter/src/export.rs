@@ -29,7 +29,6 @@ use sprs::{CsMat, TriMat};
 /// Owned arena storage.
 struct Storage {
     f: Vec<f64>,
-    i: Vec<u32>,
 }
 
 impl Storage {
@@ -37,13 +36,12 @@ impl Storage {
     fn for_plan(plan: &Plan, extra: Req) -> Storage {
         let req = plan.total.and(extra);
         Storage {
-            f: vec![0.0; req.f64s],
-            i: vec![0; req.idx],
+            f: vec![0.0; req.buffer_len()],
         }
     }
 
     fn arena(&mut self) -> Arena<'_> {
-        Arena::new(&mut self.f, &mut self.i)
+        Arena::new(&mut self.f)
     }
 }
 

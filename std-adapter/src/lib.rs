@@ -211,6 +211,7 @@ pub fn describe_graph(g: &GraphError) -> String {
                 Buffer::Line => "line buffer",
                 Buffer::F64 => "f64 workspace",
                 Buffer::Index => "index workspace",
+                Buffer::Workspace => "workspace (bytes)",
                 Buffer::Output => "output",
             };
             format!("{what} storage full (capacity {capacity})")

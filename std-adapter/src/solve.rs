@@ -58,9 +58,8 @@ pub fn plan_graph(graph: &Graph<'_>, opts: &Options) -> Result<Plan, SolveError>
 /// The plan, and the edge scratch it was computed with (the solve reuses it).
 fn plan_with_edges(graph: &Graph<'_>, opts: &Options) -> Result<(Plan, Vec<Edge>), SolveError> {
     let scratch_req = Plan::scratch_req(graph.d(), graph.n(), graph.m());
-    let mut sf = vec![0.0f64; scratch_req.f64s];
-    let mut si = vec![0u32; scratch_req.idx];
-    let mut scratch = Arena::new(&mut sf, &mut si);
+    let mut sf = vec![0.0f64; scratch_req.buffer_len()];
+    let mut scratch = Arena::new(&mut sf);
     let mut edge_scratch: Vec<Edge> = graph.edges().to_vec();
     let plan = Plan::compute(graph, opts, &mut scratch, &mut edge_scratch)?;
     Ok((plan, edge_scratch))
@@ -97,9 +96,8 @@ pub fn solve_graph_observed(
     let (plan, mut edge_scratch) = plan_with_edges(graph, opts)?;
     let plan_s = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
-    let mut f = vec![0.0f64; plan.total.f64s];
-    let mut i = vec![0u32; plan.total.idx];
-    let mut arena = Arena::new(&mut f, &mut i);
+    let mut f = vec![0.0f64; plan.total.buffer_len()];
+    let mut arena = Arena::new(&mut f);
     let mut poses = vec![Pose::identity(graph.d()); graph.n()];
     let mut components = vec![empty_report(); plan.components];
     edge_scratch.truncate(plan.edge_scratch);

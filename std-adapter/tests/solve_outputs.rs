@@ -429,9 +429,8 @@ fn export_writes_matrices_that_match_the_core() {
         }
         let mut lw = matmul(&a_omega, &transpose(&a));
         lw[PIN][PIN] += 1.0;
-        let mut fb = vec![0.0; 4_000_000];
-        let mut ib = vec![0u32; 2_000_000];
-        let mut arena = Arena::new(&mut fb, &mut ib);
+        let mut fb = vec![0.0; 5_000_000];
+        let mut arena = Arena::new(&mut fb);
         let tp = build_pattern(Kind::Translational, d, n, edges, &mut arena).unwrap();
         let mut vals = vec![0.0; tp.nnz()];
         fill_translational(&tp, n, edges, &mut vals);

@@ -150,15 +150,13 @@ fn measure(name: String, pattern: Upper) -> Row {
     let a = CscRef::new(n, n, &cp, &ri, &v);
 
     let total = SymbolicCholesky::total_req(n, ri.len());
-    let mut fb = vec![0.0; total.f64s];
-    let mut ib = vec![0u32; total.idx];
-    let mut arena = Arena::new(&mut fb, &mut ib);
+    let mut fb = vec![0.0f64; total.buffer_len()];
+    let mut arena = Arena::new(&mut fb);
     // Best of a few runs (the first one also pays for page faults in fresh buffers).
     let mut t_analyze = f64::INFINITY;
     for _ in 0..REPEAT - 1 {
-        let mut ib0 = vec![0u32; total.idx];
-        let mut fb0 = vec![];
-        let mut arena0 = Arena::new(&mut fb0, &mut ib0);
+        let mut fb0 = vec![0.0; total.buffer_len()];
+        let mut arena0 = Arena::new(&mut fb0);
         let t = Instant::now();
         SymbolicCholesky::analyze(a, &mut arena0).expect("analyze");
         t_analyze = t_analyze.min(t.elapsed().as_secs_f64());
@@ -167,9 +165,8 @@ fn measure(name: String, pattern: Upper) -> Row {
     let sym = SymbolicCholesky::analyze(a, &mut arena).expect("analyze");
     t_analyze = t_analyze.min(t.elapsed().as_secs_f64());
     let req: Req = NumericCholesky::req(&sym);
-    let mut fb2 = vec![0.0; req.f64s];
-    let mut ib2 = vec![0u32; req.idx];
-    let mut arena2 = Arena::new(&mut fb2, &mut ib2);
+    let mut fb2 = vec![0.0f64; req.buffer_len()];
+    let mut arena2 = Arena::new(&mut fb2);
     let mut num = NumericCholesky::new(&sym, &mut arena2).expect("numeric");
     let mut t_factor = f64::INFINITY;
     for _ in 0..REPEAT {
@@ -222,9 +219,8 @@ fn measure(name: String, pattern: Upper) -> Row {
     if let Some(p) = fsym.perm() {
         let (fwd, _) = p.arrays();
         let perm: Vec<u32> = fwd.iter().map(|&x| x as u32).collect();
-        let mut ib3 = vec![0u32; total.idx];
-        let mut fb3 = vec![];
-        let mut arena3 = Arena::new(&mut fb3, &mut ib3);
+        let mut fb3 = vec![0.0; total.buffer_len()];
+        let mut arena3 = Arena::new(&mut fb3);
         let s2 = SymbolicCholesky::analyze_with_perm(a, &perm, &mut arena3).expect("analyze");
         assert_eq!(s2.nnz_l() + n, faer, "{name}: count convention");
     }

@@ -40,14 +40,12 @@ fn densify(sym: &SymbolicCholesky<'_>, values: &[f64]) -> DMatrix<f64> {
 
 struct Buffers {
     f: Vec<f64>,
-    i: Vec<u32>,
 }
 
 impl Buffers {
     fn new() -> Self {
         Buffers {
-            f: vec![0.0; 4_000_000],
-            i: vec![0; 2_000_000],
+            f: vec![0.0; 5_000_000],
         }
     }
 }
@@ -71,7 +69,7 @@ fn q_products_match_dense_q_tilde() {
         let graph = g.graph();
         let q = dense::q_tilde(d, n, &g.edges);
         let mut b = Buffers::new();
-        let mut arena = Arena::new(&mut b.f, &mut b.i);
+        let mut arena = Arena::new(&mut b.f);
         let r = 4;
         let mut dm = DataMatrices::new(&graph, r, &mut arena).unwrap();
         // Y (r x dn, column-major) with deterministic pseudo-random entries.
@@ -101,7 +99,7 @@ fn pi_product_matches_dense_projector() {
         let graph = g.graph();
         let pi = dense::projector_pi_reduced(n, &g.edges);
         let mut b = Buffers::new();
-        let mut arena = Arena::new(&mut b.f, &mut b.i);
+        let mut arena = Arena::new(&mut b.f);
         let mut dm = DataMatrices::new(&graph, 3, &mut arena).unwrap();
         let m = g.edges.len();
         let w: Vec<f64> = (0..m).map(|k| ((k * 7 + 3) % 11) as f64 - 5.0).collect();
@@ -128,7 +126,7 @@ fn sparse_matrices_match_dense_definitions() {
         let g = random_graph(d, n, extra, 20.0, 50.0, seed, par);
         let e = &g.edges;
         let mut b = Buffers::new();
-        let mut arena = Arena::new(&mut b.f, &mut b.i);
+        let mut arena = Arena::new(&mut b.f);
 
         // L(W^tau) (12a), with vertex PIN pinned to the identity.
         let mut t = Factor::new(Kind::Translational, d, n, e, 1, &mut arena).unwrap();
@@ -195,7 +193,7 @@ fn objective_and_translations_match_dense() {
         let graph = g.graph();
         let q = dense::q_tilde(d, n, &g.edges);
         let mut b = Buffers::new();
-        let mut arena = Arena::new(&mut b.f, &mut b.i);
+        let mut arena = Arena::new(&mut b.f);
         let mut dm = DataMatrices::new(&graph, d, &mut arena).unwrap();
         // Rotations: the ground truth (any rotations will do).
         let rots = g.truth_rotations();
@@ -241,7 +239,7 @@ fn chordal_initialization_is_exact_without_noise() {
         let g = random_graph(d, 12, 10, f64::INFINITY, f64::INFINITY, 5 + d as u64, false);
         let e = &g.edges;
         let mut b = Buffers::new();
-        let mut arena = Arena::new(&mut b.f, &mut b.i);
+        let mut arena = Arena::new(&mut b.f);
         let mut f = Factor::new(Kind::Rotational, d, g.n, e, d, &mut arena).unwrap();
         let mut rot = vec![0.0; d * d * g.n];
         chordal_initialization(d, g.n, e, &mut f, &mut rot).unwrap();
@@ -276,7 +274,7 @@ fn incidence_t_tilde_and_omega_match_dense() {
         let g = random_graph(d, n, extra, 20.0, 50.0, seed, par);
         let e = &g.edges;
         let mut b = Buffers::new();
-        let mut arena = Arena::new(&mut b.f, &mut b.i);
+        let mut arena = Arena::new(&mut b.f);
         // The reduced incidence with the row of PIN structurally zero (3.1).
         let a = reduced_incidence(n, e, &mut arena).unwrap();
         a.validate_pattern().unwrap();

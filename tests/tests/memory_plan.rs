@@ -19,16 +19,10 @@ fn fixture(name: &str) -> LoadedGraph {
     read_graph(path, &ReadOptions::default()).expect("fixture parses")
 }
 
-/// Solve in an arena of `f64s` + `idx` elements: (report or error, high-water mark).
-fn solve_in(
-    g: &Graph<'_>,
-    opts: &Options,
-    f64s: usize,
-    idx: usize,
-) -> (Result<Report, SolveError>, Req) {
-    let mut f = vec![0.0; f64s];
-    let mut i = vec![0u32; idx];
-    let mut arena = Arena::new(&mut f, &mut i);
+/// Solve in an arena of `words` f64 words: (report or error, high-water mark).
+fn solve_in(g: &Graph<'_>, opts: &Options, words: usize) -> (Result<Report, SolveError>, Req) {
+    let mut f = vec![0.0; words];
+    let mut arena = Arena::new(&mut f);
     let mut poses = vec![Pose::identity(g.d()); g.n()];
     let mut edges = g.edges().to_vec();
     let out = solve(g, opts, &mut arena, &mut edges, &mut poses, &mut []).map(|(r, _)| r);
@@ -64,18 +58,16 @@ fn high_water_is_the_plans_peak_for_the_rank_reached() {
                         ..Options::default()
                     };
                     let plan = plan_graph(&g, &opts).unwrap();
-                    let (rep, hw) = solve_in(&g, &opts, plan.total.f64s, plan.total.idx);
+                    let (rep, hw) = solve_in(&g, &opts, plan.total.buffer_len());
                     let rep = rep.unwrap();
                     let case = format!("{name} {p:?} {init:?} r0 {r0} r_max {r_max}");
                     assert_eq!(rep.max_rank, r_max, "{case}: the plan's arena holds r_max");
-                    assert_eq!(Some(hw), plan.expected_high_water(&rep), "{case}");
-                    assert!(
-                        hw.f64s <= plan.total.f64s && hw.idx <= plan.total.idx,
-                        "{case}"
-                    );
+                    let expected = plan.expected_high_water(&rep).map(Req::bytes);
+                    assert_eq!(Some(hw.bytes()), expected, "{case}");
+                    assert!(hw.bytes() <= plan.total.bytes(), "{case}");
                     // A staircase that ends at r_max peaks at the plan's total.
                     if rep.rank == r_max && rep.status != Status::EigenSolverFailed {
-                        assert_eq!(hw, plan.total, "{case}");
+                        assert_eq!(hw.bytes(), plan.total.bytes(), "{case}");
                     }
                 }
             }
@@ -92,7 +84,7 @@ fn the_plan_is_the_maximum_over_phases_not_their_sum() {
     let fp = plan.footprint;
     let phases = fp.phases(opts.r_max, opts.r_max, false);
     let max = phases.iter().fold(Req::EMPTY, |m, (_, r)| m.or(*r));
-    assert_eq!(plan.total, plan.bookkeeping.and(max));
+    assert_eq!(plan.total.bytes(), plan.bookkeeping.and(max).bytes());
     // Each phase holds the persistent part once; the sum of the phases would hold it five times.
     let persistent = fp.persistent(opts.r_max);
     let sum = [
@@ -105,11 +97,11 @@ fn the_plan_is_the_maximum_over_phases_not_their_sum() {
     .iter()
     .fold(persistent, |s, r| s.and(*r));
     assert!(plan.total.bytes() < sum.bytes());
-    // The peak phase is the one that holds the most bytes; the two buffers (f64, index) each
-    // peak in some phase, so the total is at least that phase and at most their sum.
+    // The peak phase is the one that holds the most bytes, and the total is exactly that phase
+    // (f64s and indices share one buffer).
     let peak = phases.iter().find(|(p, _)| *p == plan.peak_phase).unwrap();
     assert!(phases.iter().all(|(_, r)| r.bytes() <= peak.1.bytes()));
-    assert!(plan.bookkeeping.and(peak.1).bytes() <= plan.total.bytes());
+    assert_eq!(plan.bookkeeping.and(peak.1).bytes(), plan.total.bytes());
     assert!(Phase::ALL.contains(&plan.peak_phase));
     // Every buffer is sized for the rank in use: a plan up to r0 is smaller than one up to r_max.
     let low = plan.by_rank[opts.r0];
@@ -133,32 +125,36 @@ fn a_smaller_arena_lowers_the_top_of_the_staircase() {
     for r in [4usize, 6, 8] {
         // Exactly the plan for rank r: the staircase climbs to r and no further.
         let need = plan.by_rank[r];
-        let (rep, hw) = solve_in(&g, &opts, need.f64s, need.idx);
+        let (rep, hw) = solve_in(&g, &opts, need.buffer_len());
         let rep = rep.unwrap();
         assert_eq!(rep.max_rank, r);
         assert!(rep.rank <= r);
-        assert!(hw.f64s <= need.f64s && hw.idx <= need.idx);
-        assert_eq!(plan.fit(need, usize::MAX), Some(r));
+        assert!(hw.bytes() <= need.bytes());
+        assert_eq!(plan.fit(need.bytes(), usize::MAX), Some(r));
     }
     // A memory limit below the arena does the same.
     let limited = Options {
         memory_limit: plan.by_rank[5].bytes(),
         ..opts
     };
-    let (rep, _) = solve_in(&g, &limited, plan.total.f64s, plan.total.idx);
+    let (rep, _) = solve_in(&g, &limited, plan.total.buffer_len());
     assert_eq!(rep.unwrap().max_rank, 5);
     // Below the plan for r0: a typed error up front, before any numeric work.
     let short = plan.by_rank[4];
-    let (err, hw) = solve_in(&g, &opts, short.f64s - 1, short.idx);
+    let (err, hw) = solve_in(&g, &opts, short.buffer_len() - 1);
     match err {
         Err(SolveError::OutOfMemory(e)) => {
-            assert_eq!(e.buffer, Buffer::F64);
-            assert_eq!(e.requested, short.f64s - plan.bookkeeping.f64s);
+            assert_eq!(e.buffer, Buffer::Workspace);
+            assert_eq!(e.requested, short.bytes() - plan.bookkeeping.bytes());
+            assert_eq!(
+                e.available,
+                (short.buffer_len() - 1) * 8 - plan.bookkeeping.bytes()
+            );
         }
         other => panic!("expected OutOfMemory, got {other:?}"),
     }
     // Only the symbolic analyses ran: no vector, no numeric factor was carved.
-    assert!(hw.f64s < short.f64s / 2, "{hw:?} of {short:?}");
+    assert!(hw.bytes() < short.bytes() / 2, "{hw:?} of {short:?}");
 }
 
 #[test]
@@ -174,12 +170,10 @@ fn a_staircase_stopped_by_memory_reports_max_rank_with_a_true_bound() {
         ..Options::default()
     };
     let plan = plan_graph(&g, &opts).unwrap();
-    let full = solve_in(&g, &opts, plan.total.f64s, plan.total.idx)
-        .0
-        .unwrap();
+    let full = solve_in(&g, &opts, plan.total.buffer_len()).0.unwrap();
     assert!(full.certified, "{full:?}");
     let need = plan.by_rank[3];
-    let (rep, _) = solve_in(&g, &opts, need.f64s, need.idx);
+    let (rep, _) = solve_in(&g, &opts, need.buffer_len());
     let rep = rep.unwrap();
     assert_eq!(rep.max_rank, 3);
     if full.rank > 3 {

@@ -24,14 +24,14 @@ struct Run {
     high_water: Req,
 }
 
-fn run(g: &Graph<'_>, opts: &Options, fill: (f64, u32)) -> Run {
+fn run(g: &Graph<'_>, opts: &Options, fill: f64) -> Run {
     let sreq = Plan::scratch_req(g.d(), g.n(), g.m());
-    let (mut sf, mut si) = (vec![fill.0; sreq.f64s], vec![fill.1; sreq.idx]);
-    let mut scratch = Arena::new(&mut sf, &mut si);
+    let mut sf = vec![fill; sreq.buffer_len()];
+    let mut scratch = Arena::new(&mut sf);
     let mut edge_scratch: Vec<Edge> = g.edges().to_vec();
     let plan = Plan::compute(g, opts, &mut scratch, &mut edge_scratch).expect("plan");
-    let (mut f, mut i) = (vec![fill.0; plan.total.f64s], vec![fill.1; plan.total.idx]);
-    let mut arena = Arena::new(&mut f, &mut i);
+    let mut f = vec![fill; plan.total.buffer_len()];
+    let mut arena = Arena::new(&mut f);
     let mut poses = vec![Pose::identity(g.d()); g.n()];
     let mut reports = vec![Report::BLANK; plan.components];
     edge_scratch.truncate(plan.edge_scratch);
@@ -153,7 +153,7 @@ proptest! {
         memory_share in 0.2f64..1.0,
     ) {
         let graph = g.graph();
-        let full = run(&graph, &opts, (0.0, 0));
+        let full = run(&graph, &opts, 0.0);
         let mut opts = opts;
         opts.limits = WorkLimits {
             rtr_iterations: rtr,
@@ -163,7 +163,7 @@ proptest! {
             ..WorkLimits::UNLIMITED
         };
         opts.memory_limit = (memory_share * full.plan.bytes() as f64) as usize;
-        let limited = run(&graph, &opts, (0.0, 0));
+        let limited = run(&graph, &opts, 0.0);
         match limited.result {
             Ok(r) => {
                 let c = r.counters;
@@ -192,8 +192,8 @@ proptest! {
     #[test]
     fn output_is_bit_identical_across_runs(g in graph_strategy(12), opts in options_strategy()) {
         let graph = g.graph();
-        let a = run(&graph, &opts, (0.0, 0));
-        let b = run(&graph, &opts, (f64::NAN, u32::MAX));
+        let a = run(&graph, &opts, 0.0);
+        let b = run(&graph, &opts, f64::from_bits(u64::MAX));
         let (ra, rb) = (a.result.unwrap(), b.result.unwrap());
         prop_assert_eq!(format!("{ra:?}"), format!("{rb:?}"));
         prop_assert_eq!(ra.cost.to_bits(), rb.cost.to_bits());
@@ -215,7 +215,7 @@ proptest! {
         opts in options_strategy(),
     ) {
         let graph = g.graph();
-        let one = run(&graph, &opts, (0.0, 0));
+        let one = run(&graph, &opts, 0.0);
         let r = one.result.unwrap();
         prop_assert!(one.high_water.f64s <= one.plan.total.f64s);
         prop_assert!(one.high_water.idx <= one.plan.total.idx);
@@ -224,7 +224,7 @@ proptest! {
         if h.d == g.d {
             let both = disjoint_union(&g, &h);
             let graph = both.graph();
-            let two = run(&graph, &opts, (0.0, 0));
+            let two = run(&graph, &opts, 0.0);
             prop_assert!(two.result.is_ok());
             prop_assert_eq!(two.plan.components, 2);
             prop_assert!(two.high_water.f64s <= two.plan.total.f64s);
@@ -263,11 +263,11 @@ fn relabelled_case(g: RandomGraph, perm_seed: u64) -> Result<(), TestCaseError> 
     opts.rtr.precon_grad_tol = 1e-12;
     opts.rtr.rel_decrease_tol = 1e-15;
     opts.rtr.step_tol = 1e-12;
-    let a = run(&g.graph(), &opts, (0.0, 0)).result.unwrap();
+    let a = run(&g.graph(), &opts, 0.0).result.unwrap();
     check_report(&a);
     for flips in [&no_flip, &flip] {
         let h = relabelled(&g, &perm, &order, flips);
-        let b = run(&h.graph(), &opts, (0.0, 0)).result.unwrap();
+        let b = run(&h.graph(), &opts, 0.0).result.unwrap();
         check_report(&b);
         if a.certified {
             COMPARED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -332,9 +332,7 @@ fn trees_have_cost_zero_and_are_certified() {
                 spec.weight_spread = 1.5;
                 let g = generate(&spec);
                 assert_eq!(g.edges.len(), 11);
-                let r = run(&g.graph(), &Options::default(), (0.0, 0))
-                    .result
-                    .unwrap();
+                let r = run(&g.graph(), &Options::default(), 0.0).result.unwrap();
                 check_report(&r);
                 assert!(r.certified, "d={d} level {k} {tree:?}: {r:?}");
                 assert!(r.cost.abs() <= 1e-9, "d={d} level {k}: cost {}", r.cost);
@@ -353,7 +351,7 @@ fn identical_measurements() {
         // Five parallel copies of one measurement between poses 0 and 1.
         let pair: Vec<Edge> = (0..5).map(|_| Edge { i: 0, j: 1, ..e0 }).collect();
         let g = Graph::new(d, 2, &pair, &[], &[]).unwrap();
-        let r = run(&g, &Options::default(), (0.0, 0)).result.unwrap();
+        let r = run(&g, &Options::default(), 0.0).result.unwrap();
         check_report(&r);
         assert!(r.certified && r.cost.abs() <= 1e-9, "{r:?}");
         // The same measurement on every edge of a graph with cycles.
@@ -367,7 +365,7 @@ fn identical_measurements() {
             })
             .collect();
         let g = Graph::new(d, base.n, &same, &[], &[]).unwrap();
-        let a = run(&g, &Options::default(), (0.0, 0));
+        let a = run(&g, &Options::default(), 0.0);
         let r = a.result.unwrap();
         check_report(&r);
         assert_eq!(Some(a.high_water), a.plan.expected_high_water(&r));
@@ -388,7 +386,7 @@ fn exact_measurements_recover_the_truth() {
             spec.parallel_edges = seed % 2 == 0;
             spec.translation_scale = 10.0;
             let g = generate(&spec);
-            let out = run(&g.graph(), &Options::default(), (0.0, 0));
+            let out = run(&g.graph(), &Options::default(), 0.0);
             let r = out.result.unwrap();
             check_report(&r);
             assert!(r.certified, "{r:?}");
@@ -419,7 +417,7 @@ fn budgets_hold_in_total_over_components() {
         let b = generate(&Spec::new(d, 9, 5, 2.0, 10.0, 72));
         let both = disjoint_union(&a, &b);
         let graph = both.graph();
-        let unlimited = run(&graph, &Options::default(), (0.0, 0)).result.unwrap();
+        let unlimited = run(&graph, &Options::default(), 0.0).result.unwrap();
         let c = unlimited.counters;
         // Half of what the unlimited solve used: each component alone could stay within it.
         let limits = WorkLimits {
@@ -432,7 +430,7 @@ fn budgets_hold_in_total_over_components() {
             limits,
             ..Options::default()
         };
-        let r = run(&graph, &opts, (0.0, 0)).result.unwrap();
+        let r = run(&graph, &opts, 0.0).result.unwrap();
         let got = r.counters;
         println!("d={d}: unlimited {c:?}, limited {got:?} under {limits:?}");
         assert!(

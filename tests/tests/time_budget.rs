@@ -28,9 +28,8 @@ fn fixture(name: &str) -> std::path::PathBuf {
 
 fn solve_with(g: &Graph<'_>, opts: &Options) -> Report {
     let plan: Plan = plan_graph(g, opts).expect("plan");
-    let mut f = vec![0.0; plan.total.f64s];
-    let mut i = vec![0u32; plan.total.idx];
-    let mut arena = Arena::new(&mut f, &mut i);
+    let mut f = vec![0.0f64; plan.total.buffer_len()];
+    let mut arena = Arena::new(&mut f);
     let mut poses = vec![Pose::identity(g.d()); g.n()];
     let mut edges = g.edges().to_vec();
     let (report, _) = solve_timed(

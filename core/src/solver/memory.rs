@@ -244,8 +244,7 @@ impl Footprint {
         ]
     }
 
-    /// The high-water mark of such a solve. The two buffers are separate, so each takes its own
-    /// maximum over the phases (the f64 peak and the index peak may fall in different phases).
+    /// The high-water mark of such a solve: the largest phase (f64s and indices share one buffer).
     pub fn peak(&self, r_top: usize, r_final: usize, escape_at_final: bool) -> Req {
         self.phases(r_top, r_final, escape_at_final)
             .iter()
@@ -269,11 +268,10 @@ impl Footprint {
         best.0
     }
 
-    /// The largest r_top in [r0, r_max] whose total fits `avail` (both buffers) and `limit_bytes`.
-    pub fn fit(&self, r_max: usize, avail: Req, limit_bytes: usize) -> Option<usize> {
-        (self.r0..=r_max).rev().find(|&r| {
-            let t = self.total(r);
-            t.f64s <= avail.f64s && t.idx <= avail.idx && t.bytes() <= limit_bytes
-        })
+    /// The largest r_top in [r0, r_max] whose total fits `avail_bytes` and `limit_bytes`.
+    pub fn fit(&self, r_max: usize, avail_bytes: usize, limit_bytes: usize) -> Option<usize> {
+        (self.r0..=r_max)
+            .rev()
+            .find(|&r| self.total(r).bytes() <= avail_bytes.min(limit_bytes))
     }
 }

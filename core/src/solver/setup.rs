@@ -55,7 +55,7 @@ impl<'a, 'g> Persistent<'a, 'g> {
         arena: &mut Arena<'a>,
     ) -> Result<Self, SolveError> {
         let (d, n, edges) = (graph.d(), graph.n(), graph.edges());
-        let (avail, in_use_before) = (arena.available(), arena.in_use());
+        let (avail, in_use_before) = (arena.available_bytes(), arena.in_use());
         let mut kept = [Req::EMPTY; 3];
         let mut peaks = [Req::EMPTY; 3];
         let mut analyse = |kind, k: usize, arena: &mut Arena<'a>| {
@@ -185,15 +185,10 @@ fn minus(a: Req, b: Req) -> Req {
 }
 
 /// The typed error for a `need` that `avail` does not hold (the first buffer that is short).
-fn out_of_memory(need: Req, avail: Req) -> SolveError {
-    let (buffer, requested, available) = if need.f64s > avail.f64s {
-        (Buffer::F64, need.f64s, avail.f64s)
-    } else {
-        (Buffer::Index, need.idx, avail.idx)
-    };
+fn out_of_memory(need: Req, avail_bytes: usize) -> SolveError {
     SolveError::OutOfMemory(OutOfMemory {
-        buffer,
-        requested,
-        available,
+        buffer: Buffer::Workspace,
+        requested: need.bytes(),
+        available: avail_bytes,
     })
 }

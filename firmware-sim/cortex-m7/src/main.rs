@@ -68,14 +68,9 @@ static mut TABLE: [u32; id_table_len(MAX_N)] = [0; id_table_len(MAX_N)];
 static mut POSES: [Pose; MAX_N] = [Pose::IDENTITY; MAX_N];
 static mut LINE: [u8; DEFAULT_LINE_CAPACITY] = [0; DEFAULT_LINE_CAPACITY];
 
-/// Split the arena words for `req`: f64s first, the index part reinterpreted from the rest.
-fn split(buf: &mut [f64], req: Req) -> Option<(&mut [f64], &mut [u32])> {
-    let need = req.f64s.checked_add(req.idx.div_ceil(2))?;
-    if need > buf.len() {
-        return None;
-    }
-    let (f, i) = buf.split_at_mut(req.f64s);
-    Some((f, bytemuck::cast_slice_mut(i)))
+/// The arena, when it holds `req` (f64s and indices share its words).
+fn holding(buf: &mut [f64], req: Req) -> Option<&mut [f64]> {
+    (req.buffer_len() <= buf.len()).then_some(buf)
 }
 
 #[entry]
@@ -153,11 +148,11 @@ fn solve_one(
     let opts = options(d);
     // Plan in the arena (its scratch is the memory the solve then uses).
     let plan = {
-        let Some((f, i)) = split(arena, Plan::scratch_req(d, n, m)) else {
+        let Some(f) = holding(arena, Plan::scratch_req(d, n, m)) else {
             say!("graph {} FAILED: planning scratch does not fit", name);
             return false;
         };
-        let mut scratch = Arena::new(f, i);
+        let mut scratch = Arena::new(f);
         match Plan::compute(&graph, &opts, &mut scratch, &mut []) {
             Ok(p) => p,
             Err(e) => {
@@ -166,7 +161,7 @@ fn solve_one(
             }
         }
     };
-    let Some((f, i)) = split(arena, plan.total) else {
+    let Some(f) = holding(arena, plan.total) else {
         say!(
             "graph {} FAILED: plan {} bytes does not fit",
             name,
@@ -174,7 +169,7 @@ fn solve_one(
         );
         return false;
     };
-    let mut work = Arena::new(f, i);
+    let mut work = Arena::new(f);
     let out = &mut poses[..n];
     let report = match solve(&graph, &opts, &mut work, &mut [], out, &mut []) {
         Ok((r, _)) => r,

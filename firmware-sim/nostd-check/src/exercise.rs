@@ -13,10 +13,8 @@ use sesync_core::plan::Plan;
 use sesync_core::solver::{solve, Options};
 use sesync_core::workspace::{Arena, Req};
 
-/// f64 elements of the solve's workspace (the plan must fit; it is checked).
-const SOLVE_F64: usize = 768;
-/// Index elements of the solve's workspace.
-const SOLVE_IDX: usize = 1024;
+/// f64 words of the solve's workspace (f64s and indices share them; the plan must fit: checked).
+const SOLVE_WORDS: usize = 1280;
 
 /// Vertex capacity of the test graph.
 const N: usize = 8;
@@ -136,22 +134,25 @@ pub fn run() -> Result<Report, Failure> {
         return Err(Failure::Graph);
     }
 
-    let mut f = [0f64; 64];
-    let mut i = [0u32; 32];
-    let mut arena = Arena::new(&mut f, &mut i);
+    // 80 f64 words: 16 f64s from the front, then 20 indices (10 words) from the back in a scope.
+    let mut f = [0f64; 80];
+    let mut arena = Arena::new(&mut f);
     let a = arena.f64s(black_box(16)).map_err(|_| Failure::Arena)?;
     a[15] = 1.5;
     let peak = {
         let mut scope = arena.scope();
         let b = scope.idx(black_box(20)).map_err(|_| Failure::Arena)?;
         b[19] = 3;
-        if scope.f64s(black_box(1000)).is_ok() || scope.check(Req::f64s(48)).is_err() {
+        if scope.f64s(black_box(1000)).is_ok()
+            || scope.check(Req::f64s(54)).is_err()
+            || scope.check(Req::f64s(55)).is_ok()
+        {
             return Err(Failure::Arena);
         }
         scope.high_water()
     };
     arena.absorb(peak);
-    if arena.available() != (Req { f64s: 48, idx: 32 }) || a[15] != 1.5 {
+    if arena.available_bytes() != 64 * 8 || a[15] != 1.5 {
         return Err(Failure::Arena);
     }
     let hw = arena.high_water();
@@ -169,17 +170,15 @@ pub fn run() -> Result<Report, Failure> {
     };
     let mut edge_scratch = [Edge::ZERO; M];
     let plan = {
-        let mut sf = [0f64; 16];
-        let mut si = [0u32; 1024];
-        let mut scratch = Arena::new(&mut sf, &mut si);
+        let mut sf = [0f64; 528];
+        let mut scratch = Arena::new(&mut sf);
         Plan::compute(&graph, &opts, &mut scratch, &mut edge_scratch).map_err(|_| Failure::Plan)?
     };
-    if plan.total.f64s > SOLVE_F64 || plan.total.idx > SOLVE_IDX {
+    if plan.total.buffer_len() > SOLVE_WORDS {
         return Err(Failure::Plan);
     }
-    let mut wf = [0f64; SOLVE_F64];
-    let mut wi = [0u32; SOLVE_IDX];
-    let mut work = Arena::new(&mut wf, &mut wi);
+    let mut wf = [0f64; SOLVE_WORDS];
+    let mut work = Arena::new(&mut wf);
     let mut estimate = [Pose::IDENTITY; N];
     let (rep, count) = solve(
         &graph,
@@ -192,7 +191,7 @@ pub fn run() -> Result<Report, Failure> {
     .map_err(|_| Failure::Solve)?;
     if !rep.certified
         || count != 2
-        || work.high_water() != plan.total
+        || work.high_water().bytes() != plan.total.bytes()
         || rep.cost.is_nan()
         || rep.cost >= 1e-9
     {

@@ -11,6 +11,7 @@
 mod exercise;
 
 // Load every dependency of the core even if the core does not use it yet (see Cargo.toml).
+extern crate bytemuck as _;
 extern crate embedded_io as _;
 extern crate heapless as _;
 extern crate libm as _;

@@ -265,7 +265,6 @@ fn outcome_fields(g: &mut GraphResult, outcome: Outcome, b: &Budget) -> Option<S
             g.outcome = "solved";
             g.components = Some(s.components);
             g.memory.arena_high_water = Some(s.high_water.into());
-            g.memory.arena_split = Some(s.split.into());
             return Some(s);
         }
     }

@@ -69,7 +69,7 @@ pub struct MemoryReport {
     pub plan: Option<Elements>,
     /// The planner's own scratch (held in the same arena before the solve).
     pub plan_scratch: Option<Elements>,
-    /// Arena bytes needed for both phases under one split buffer.
+    /// Arena bytes needed for both phases (planning, then the solve, in the same buffer).
     pub arena_needed_bytes: Option<usize>,
     /// Highest use of the arena during the solve.
     pub arena_high_water: Option<Elements>,
@@ -77,8 +77,6 @@ pub struct MemoryReport {
     pub plan_scratch_high_water: Option<Elements>,
     /// plan bytes / high-water bytes - 1.
     pub plan_over_high_water: Option<f64>,
-    /// Capacities the arena was split into for the solve.
-    pub arena_split: Option<Elements>,
     /// Non-zeros of the factors' L (translational, rotational, certificate).
     pub nnz_l: Option<[usize; 3]>,
     /// Buffers besides the arena.

@@ -67,9 +67,8 @@ fn main() {
             }
         };
         // Engine timings in a workspace sized from the plan.
-        let mut f = vec![0.0f64; sol.plan.total.f64s];
-        let mut i = vec![0u32; sol.plan.total.idx];
-        let mut arena = Arena::new(&mut f, &mut i);
+        let mut f = vec![0.0f64; sol.plan.total.buffer_len()];
+        let mut arena = Arena::new(&mut f);
         let t = Instant::now();
         let mut dm = DataMatrices::new(&g, opts.r_max, &mut arena).expect("data matrices");
         let mut rot_f = Factor::new(Kind::Rotational, d, n, edges, d, &mut arena).expect("factor");
