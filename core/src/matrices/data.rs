@@ -46,7 +46,22 @@ impl<'a, 'g> DataMatrices<'a, 'g> {
         r_max: usize,
         arena: &mut Arena<'a>,
     ) -> Result<Self, MatrixError> {
-        let (d, n, edges) = (graph.d(), graph.n(), graph.edges());
+        Self::with_analysis(graph.d(), graph.n(), graph.edges(), analysis, r_max, arena)
+    }
+
+    /// [`Self::from_analysis`] from the graph's parts: a phase builds its own data matrices in its
+    /// scope (one numeric factorization of the translational Laplacian, whose analysis is held).
+    pub fn with_analysis<'s>(
+        d: usize,
+        n: usize,
+        edges: &'g [Edge],
+        analysis: &Analysis<'s>,
+        r_max: usize,
+        arena: &mut Arena<'a>,
+    ) -> Result<Self, MatrixError>
+    where
+        's: 'a,
+    {
         let rhs_w = r_max.max(d);
         let mut translational = analysis.factor(rhs_w, n, arena)?;
         let (sym, values) = translational.fill_target();

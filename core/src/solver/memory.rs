@@ -4,14 +4,18 @@
 //!
 //! Held for the whole solve (in this order): the symbolic analyses (indices only) of the
 //! translational matrix, of the rotational one when the Cholesky preconditioner needs it, and of
-//! the certificate matrix; the translational factor with its solve scratch, the point Y (r_top d n),
-//! Lambda (n d^2) and the Jacobi diagonal (n). Then, one at a time:
-//! - init: the rotational factor (and its analysis, when it is not held) and the chordal
-//!   rotations, then the scratch of the preconditioner's regularization and the amplification bound;
-//! - optimize(r): the preconditioner factor (Cholesky only) and the trust region's 7 r d n vectors;
-//! - verify(r): Y Q~ (r d n), then the certificate factor;
-//! - escape(r): the preconditioner factor, the eigen-solver's blocks, and two (r + 1) d n points;
-//! - round: rotations and translations (the cost is summed edge by edge).
+//! the certificate matrix; the point Y (r_top d n), Lambda (n d^2) and the Jacobi diagonal (n).
+//! Then, one at a time, each phase that makes Q~ products first carves the data matrices for its
+//! rank ([`Footprint::data`]: the translational factor, refactored in the phase, with its solve
+//! scratch), so that no translational factor is held beside the certificate factor:
+//! - init: the data matrices, the amplification bound's and the regularization's scratch; then
+//!   the rotational factor (and its analysis, when it is not held) and the chordal rotations;
+//! - optimize(r): data, the preconditioner factor (Cholesky only) and the trust region's 7 r d n
+//!   vectors;
+//! - verify(r): Y Q~ (r d n) with data, then (both released) the certificate factor;
+//! - escape(r): data at r + 1, the preconditioner factor, the eigen-solver's blocks, and two
+//!   (r + 1) d n points;
+//! - round: data at d, rotations and translations (the cost is summed edge by edge).
 
 use super::{Initialization, Options, Preconditioner};
 use crate::certificate::eig_req;
@@ -157,18 +161,18 @@ impl Footprint {
         Req::f64s(r * self.d * self.n)
     }
 
-    /// Width of the translational solves for products up to rank `r_top`.
-    pub(crate) fn rhs_width(&self, r_top: usize) -> usize {
-        r_top.max(self.d)
+    /// The data matrices of a phase whose products have rank up to `r`
+    /// ([`crate::matrices::DataMatrices::with_analysis`]): the translational factor with solve
+    /// scratch for max(r, d) right-hand sides, and their buffer.
+    pub fn data(&self, r: usize) -> Req {
+        let w = r.max(self.d);
+        self.factor_req(TRANSLATIONAL, w).and(Req::f64s(self.n * w))
     }
 
     /// Held for the whole solve at largest rank `r_top`.
     pub fn persistent(&self, r_top: usize) -> Req {
         let (d, n) = (self.d, self.n);
-        let w = self.rhs_width(r_top);
         self.analyses()
-            .and(self.factor_req(TRANSLATIONAL, w))
-            .and(Req::f64s(n * w))
             .and(self.point(r_top))
             .and(Req::f64s(n * d * d + n))
     }
@@ -185,7 +189,7 @@ impl Footprint {
             let numeric = self.factor_req(ROTATIONAL, d).and(Req::f64s(n * d * d));
             self.peaks[ROTATIONAL].or(self.kept[ROTATIONAL].and(numeric))
         };
-        chordal.or(Req::f64s(2 * d * n))
+        self.data(d).and(Req::f64s(2 * d * n)).or(chordal)
     }
 
     /// The trust region at rank r.
@@ -195,12 +199,16 @@ impl Footprint {
         } else {
             Req::EMPTY
         };
-        pre.and(RtrScratch::vectors_req(r, self.d, self.n))
+        self.data(r)
+            .and(pre)
+            .and(RtrScratch::vectors_req(r, self.d, self.n))
     }
 
     /// Verification at rank r (and the bounds).
     pub fn verify(&self, r: usize) -> Req {
-        self.point(r).or(self.factor_req(CERTIFICATE, 1))
+        self.point(r)
+            .and(self.data(r))
+            .or(self.factor_req(CERTIFICATE, 1))
     }
 
     /// Escape from rank r to r + 1.
@@ -210,7 +218,9 @@ impl Footprint {
         } else {
             Req::EMPTY
         };
-        pre.and(eig_req(self.d, self.n, self.eig_block))
+        self.data(r + 1)
+            .and(pre)
+            .and(eig_req(self.d, self.n, self.eig_block))
             .and(self.point(r + 1))
             .and(self.point(r + 1))
     }
@@ -218,7 +228,7 @@ impl Footprint {
     /// Rounding and translations.
     pub fn round(&self) -> Req {
         let (d, n) = (self.d, self.n);
-        Req::f64s(n * d * d + n * d)
+        self.data(d).and(Req::f64s(n * d * d + n * d))
     }
 
     /// The peak of each phase (persistent part included; Analysis as measured) for a solve that

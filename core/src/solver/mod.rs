@@ -79,7 +79,9 @@ fn solve_connected_into(
     let mut write = |rot: &[f64], trans: &[f64]| write_poses(d, n, rot, trans, map, poses);
     let mut phases = Phases {
         arena,
-        dm: &mut p.dm,
+        n,
+        edges: p.edges,
+        trans: p.trans,
         rot: p.rot,
         cert: p.cert,
         lambda: p.lambda,

@@ -3,10 +3,11 @@
 //! no preconditioner factor while certifying.
 
 use super::bounds::Certificate;
+use super::setup::data_matrices;
 use super::{Preconditioner, SolveError};
 use crate::certificate::{min_eigenpair, test_shift, EigScratch, ShiftTest};
 use crate::graph::Edge;
-use crate::matrices::{objective, Analysis, DataMatrices, Factor};
+use crate::matrices::{objective, Analysis, Factor};
 use crate::problem::{factor_preconditioner, Clock, SeSync, SolveEvent};
 use crate::rounding::round_solution;
 use crate::staircase::{escape_saddle, evaluate, usable_curvature, Escape, Levels, StairOptions};
@@ -19,8 +20,13 @@ use crate::workspace::Arena;
 pub(super) struct Phases<'s, 'a, 'g> {
     /// Free memory, for the phases' scopes.
     pub arena: &'s mut Arena<'a>,
-    /// Q~ products and translation recovery.
-    pub dm: &'s mut DataMatrices<'a, 'g>,
+    /// Poses.
+    pub n: usize,
+    /// The measurements.
+    pub edges: &'g [Edge],
+    /// Analysis of the translational Laplacian: every phase that makes Q~ products carves and
+    /// factors its data matrices from it ([`data_matrices`]).
+    pub trans: Analysis<'a>,
     /// Analysis of L(G~rho), when the Cholesky preconditioner holds one.
     pub rot: Option<Analysis<'a>>,
     /// Analysis of the certificate matrix.
@@ -51,7 +57,7 @@ pub(super) struct Phases<'s, 'a, 'g> {
 
 impl<'a, 'g> Phases<'_, 'a, 'g> {
     fn edges(&self) -> &'g [Edge] {
-        self.dm.edges
+        self.edges
     }
 
     /// F(Y) and Lambda at `y` (Y Q~ in a scope).
@@ -63,7 +69,8 @@ impl<'a, 'g> Phases<'_, 'a, 'g> {
     ) -> Result<f64, SolveError> {
         let Phases {
             arena,
-            dm,
+            trans,
+            edges,
             lambda,
             jacobi,
             kind,
@@ -73,8 +80,9 @@ impl<'a, 'g> Phases<'_, 'a, 'g> {
         } = self;
         in_scope!(arena, |s| {
             let yq = s.f64s(shape.len())?;
+            let mut dm = data_matrices(trans, shape.d, shape.n, edges, shape.r, &mut s)?;
             let mut problem = SeSync {
-                dm,
+                dm: &mut dm,
                 precond: None,
                 kind: *kind,
                 jacobi,
@@ -93,18 +101,20 @@ impl<'a, 'g> Phases<'_, 'a, 'g> {
         let (d, n) = (shape.d, shape.n);
         let Phases {
             arena,
-            dm,
+            trans: analysis,
+            edges,
             write,
             best,
             ..
         } = self;
         in_scope!(arena, |s| {
+            let mut dm = data_matrices(analysis, d, n, edges, d, &mut s)?;
             let rot = s.f64s(n * d * d)?;
             let trans = s.f64s(n * d)?;
             let spectrum =
                 round_solution(&y[..shape.len()], shape, rot).map_err(OptError::Dense)?;
-            recover_translations(dm, rot, trans)?;
-            let cost = objective(d, dm.edges, rot, trans);
+            recover_translations(&mut dm, rot, trans)?;
+            let cost = objective(d, edges, rot, trans);
             if !cost.is_finite() {
                 return Err(OptError::NonFinite.into());
             }
@@ -144,7 +154,7 @@ impl<'a, 'g> Phases<'_, 'a, 'g> {
         &mut self,
         f: impl FnOnce(&mut Certificate<'_, '_>) -> Result<T, SolveError>,
     ) -> Result<T, SolveError> {
-        let n = self.dm.n;
+        let n = self.n;
         let t0 = self.clock.micros();
         let Phases {
             arena,
@@ -179,7 +189,7 @@ impl Levels for Phases<'_, '_, '_> {
         let edges = self.edges();
         let Phases {
             arena,
-            dm,
+            trans,
             rot,
             lambda,
             jacobi,
@@ -192,10 +202,11 @@ impl Levels for Phases<'_, '_, '_> {
         } = self;
         let (d, n) = (shape.d, shape.n);
         let res = in_scope!(arena, |s| {
+            let mut dm = data_matrices(trans, d, n, edges, shape.r, &mut s)?;
             let mut pre = precond_factor(*kind, rot, d, n, edges, *shift, shape.r, &mut s)?;
             let mut scratch = RtrScratch::with_lambda(shape.r, d, n, lambda, &mut s)?;
             let mut problem = SeSync {
-                dm,
+                dm: &mut dm,
                 precond: pre.as_mut(),
                 kind: *kind,
                 jacobi,
@@ -248,7 +259,7 @@ impl Levels for Phases<'_, '_, '_> {
         let edges = self.edges();
         let Phases {
             arena,
-            dm,
+            trans,
             rot,
             lambda,
             jacobi,
@@ -261,13 +272,14 @@ impl Levels for Phases<'_, '_, '_> {
         } = self;
         let (r, d, n) = (shape.r, shape.d, shape.n);
         let out = in_scope!(arena, |s| {
+            let mut dm = data_matrices(trans, d, n, edges, r + 1, &mut s)?;
             let mut pre = precond_factor(*kind, rot, d, n, edges, *shift, 1, &mut s)?;
             let mut eig = EigScratch::new(d, n, *eig_block, &mut s)?;
             let up = Shape { r: r + 1, d, n }.len();
             let y2 = s.f64s(up)?;
             let dir = s.f64s(up)?;
             let mut problem = SeSync {
-                dm,
+                dm: &mut dm,
                 precond: pre.as_mut(),
                 kind: *kind,
                 jacobi,

@@ -7,7 +7,7 @@ use super::memory::Footprint;
 use super::{Initialization, Options, Preconditioner, SolveError};
 use crate::chordal::chordal_initialization;
 use crate::error::{Buffer, GraphError};
-use crate::graph::Graph;
+use crate::graph::{Edge, Graph};
 use crate::matrices::{Analysis, DataMatrices, FactorSizes, Kind, MatrixError};
 use crate::problem::{jacobi_diagonal, regularization_shift};
 use crate::sparse::SparseError;
@@ -17,8 +17,14 @@ use crate::workspace::{Arena, OutOfMemory, Req};
 
 /// What one connected solve holds from start to end.
 pub(super) struct Persistent<'a, 'g> {
-    /// Q~ products and translation recovery (factor of the translational Laplacian).
-    pub dm: DataMatrices<'a, 'g>,
+    /// Dimension and poses.
+    pub d: usize,
+    pub n: usize,
+    /// The measurements.
+    pub edges: &'g [Edge],
+    /// Analysis of the translational Laplacian: each phase that makes Q~ products factors it in
+    /// its own scope ([`data_matrices`]).
+    pub trans: Analysis<'a>,
     /// Analysis of L(G~rho), held for the Cholesky preconditioner (the chordal initialization
     /// analyses it in its own scope otherwise).
     pub rot: Option<Analysis<'a>>,
@@ -94,15 +100,11 @@ impl<'a, 'g> Persistent<'a, 'g> {
         let Some(r_top) = fp.fit(opts.r_max, avail, limit) else {
             return Err(out_of_memory(fp.total(opts.r0), avail));
         };
-        let dm = DataMatrices::from_analysis(graph, &t, r_top, arena).map_err(|e| match e {
-            // The pinned translational Laplacian is singular exactly when the graph is disconnected.
-            MatrixError::Sparse(SparseError::NotPositiveDefinite { .. }) => {
-                SolveError::Graph(GraphError::Empty)
-            }
-            other => other.into(),
-        })?;
         Ok(Persistent {
-            dm,
+            d,
+            n,
+            edges,
+            trans: t,
             rot,
             cert,
             y: arena.f64s(r_top * d * n)?,
@@ -115,11 +117,7 @@ impl<'a, 'g> Persistent<'a, 'g> {
 
     /// Sizes of the three factors (translational, rotational, certificate).
     pub fn factor_sizes(&self) -> [FactorSizes; 3] {
-        [
-            self.dm.translational.sizes(),
-            self.rot_sizes,
-            self.cert.sizes(),
-        ]
+        [self.trans.sizes(), self.rot_sizes, self.cert.sizes()]
     }
 
     /// Y0 at rank r0: the chordal relaxation (through a rotational factor) lifted to rank r0, or a
@@ -130,7 +128,23 @@ impl<'a, 'g> Persistent<'a, 'g> {
         opts: &Options,
         arena: &mut Arena<'_>,
     ) -> Result<Initialized, SolveError> {
-        let (d, n, edges) = (self.dm.d, self.dm.n, self.dm.edges);
+        let (d, n, edges) = (self.d, self.n, self.edges);
+        // The data matrices first: a disconnected graph fails here, before any other numeric work.
+        let trans = &self.trans;
+        let out = in_scope!(arena, |s| {
+            let mut dm = data_matrices(trans, d, n, edges, d, &mut s)?;
+            let buf = s.f64s(2 * d * n)?;
+            let amplification = dm.amplification_bound(&mut buf[..n + d * n])?;
+            let shift = if opts.preconditioner == Preconditioner::RegularizedCholesky {
+                regularization_shift(d, n, edges, buf)
+            } else {
+                0.0
+            };
+            Ok(Initialized {
+                amplification,
+                shift,
+            })
+        })?;
         let shape0 = Shape { r: opts.r0, d, n };
         let y0 = &mut self.y[..shape0.len()];
         let rot = &self.rot;
@@ -158,23 +172,30 @@ impl<'a, 'g> Persistent<'a, 'g> {
             }
             Ok(())
         })?;
-        let dm = &mut self.dm;
-        let out = in_scope!(arena, |s| {
-            let buf = s.f64s(2 * d * n)?;
-            let amplification = dm.amplification_bound(&mut buf[..n + d * n])?;
-            let shift = if opts.preconditioner == Preconditioner::RegularizedCholesky {
-                regularization_shift(d, n, edges, buf)
-            } else {
-                0.0
-            };
-            Ok(Initialized {
-                amplification,
-                shift,
-            })
-        })?;
         jacobi_diagonal(edges, self.jacobi);
         Ok(out)
     }
+}
+
+/// The data matrices for Q~ products of rank up to `r`, factored in `arena` (a phase's scope).
+pub(super) fn data_matrices<'s, 'b, 'g>(
+    trans: &Analysis<'s>,
+    d: usize,
+    n: usize,
+    edges: &'g [Edge],
+    r: usize,
+    arena: &mut Arena<'b>,
+) -> Result<DataMatrices<'b, 'g>, SolveError>
+where
+    's: 'b,
+{
+    DataMatrices::with_analysis(d, n, edges, trans, r, arena).map_err(|e| match e {
+        // The pinned translational Laplacian is singular exactly when the graph is disconnected.
+        MatrixError::Sparse(SparseError::NotPositiveDefinite { .. }) => {
+            SolveError::Graph(GraphError::Empty)
+        }
+        other => other.into(),
+    })
 }
 
 fn minus(a: Req, b: Req) -> Req {

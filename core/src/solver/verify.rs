@@ -88,7 +88,7 @@ pub(super) fn verify_and_round(
 ) -> Result<Estimate, SolveError> {
     let (d, n) = (shape.d, shape.n);
     let dn = (d * n) as f64;
-    let edges = phases.dm.edges;
+    let edges = phases.edges;
     let mut polish = 0usize;
     let mut last_eta = f64::INFINITY;
     loop {
