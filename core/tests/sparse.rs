@@ -301,9 +301,10 @@ fn with_factor<R>(
     let mut fb = buffer(SymbolicCholesky::total_req(n, ri.len()));
     let mut arena = Arena::new(&mut fb);
     let sym = SymbolicCholesky::analyze_with(a, ordering, &mut arena).unwrap();
-    let mut fb2 = buffer(NumericCholesky::req(&sym));
+    // With the copy of A that the a posteriori residual needs.
+    let mut fb2 = buffer(NumericCholesky::req_of(n, sym.nnz_a(), sym.nnz_l(), true));
     let mut arena2 = Arena::new(&mut fb2);
-    let mut num = NumericCholesky::new(&sym, &mut arena2).unwrap();
+    let mut num = NumericCholesky::new_keeping_a(&sym, &mut arena2).unwrap();
     f(&sym, &mut num, &v)
 }
 
@@ -375,16 +376,21 @@ fn compact_analysis_fills_in_place() {
     let mut num = NumericCholesky::new(&sym, &mut arena2).unwrap();
     // Scattering needs the map.
     assert_eq!(num.factor(&sym, &v), Err(SparseError::SymbolicMismatch));
-    let c = num.c_values_mut();
-    c.fill(f64::NAN);
+    // Filled in place into L's storage (the fill slots of L stay zero).
+    let (pos, c) = num.fill_target(&sym);
     for j in 0..n {
         for p in cp[j] as usize..cp[j + 1] as usize {
-            let q = sym.position(ri[p] as usize, j).unwrap();
-            assert_eq!(sym.position(j, ri[p] as usize), Some(q), "either triangle");
+            let q = pos.position(ri[p] as usize, j).unwrap();
+            assert_eq!(pos.position(j, ri[p] as usize), Some(q), "either triangle");
+            assert!(
+                sym.position(ri[p] as usize, j).is_some(),
+                "in C's pattern too"
+            );
             c[q] = v[p];
         }
     }
-    // Entries outside the pattern and out of range have no position.
+    assert_eq!(pos.position(n, 0), None);
+    // Entries outside A's pattern and out of range have no position in C.
     let missing = (0..n)
         .flat_map(|j| (0..n).map(move |i| (i, j)))
         .find(|&(i, j)| !m.has(i, j))
@@ -1135,6 +1141,54 @@ fn residual_row_sums_match_exact_residual() {
     );
 }
 
+/// A factor that keeps no copy of A (the firmware default) cannot form the a posteriori residual:
+/// a typed error, and the backward-error bound falls back to the a priori one.
+#[test]
+fn without_a_copy_of_a_the_residual_is_a_typed_error_and_the_bound_a_priori() {
+    let mut rng = Rng(5);
+    let m = random_block_spd(&mut rng, 6, 3, 0.4);
+    let (cp, ri, v) = m.upper();
+    let a = CscRef::new(m.n, m.n, &cp, &ri, &v);
+    let mut fb = buffer(SymbolicCholesky::total_req(m.n, ri.len()));
+    let mut arena = Arena::new(&mut fb);
+    let sym = SymbolicCholesky::analyze(a, &mut arena).unwrap();
+    let mut fb2 = buffer(NumericCholesky::req(&sym));
+    assert!(
+        NumericCholesky::req(&sym).bytes()
+            < NumericCholesky::req_of(m.n, sym.nnz_a(), sym.nnz_l(), true).bytes()
+    );
+    let mut arena2 = Arena::new(&mut fb2);
+    let mut num = NumericCholesky::new(&sym, &mut arena2).unwrap();
+    num.factor(&sym, &v).unwrap();
+    let dim = m.n;
+    let (mut xl, mut rs) = (vec![0.0; dim], vec![0.0; dim]);
+    let (mut seen, mut list) = (vec![0u32; dim], vec![0u32; dim]);
+    assert_eq!(
+        num.residual_row_sums(&sym, &mut xl, &mut rs, &mut seen, &mut list),
+        Err(SparseError::NoCopyOfA)
+    );
+    let edges = ring_edges(9, &mut rng);
+    let mut fb3 = vec![0.0; 3 << 15];
+    let mut arena3 = Arena::new(&mut fb3);
+    let analysis = sesync_core::matrices::Analysis::new(
+        sesync_core::matrices::Kind::Certificate,
+        2,
+        9,
+        &edges,
+        &mut arena3,
+    )
+    .unwrap();
+    let lambda = vec![0.0; 9 * 4];
+    let mut with = analysis.factor_with(1, 9, true, &mut arena3).unwrap();
+    fill_and_factor(&mut with, (2, 9), &edges, &lambda, 0.1);
+    let mut without = analysis.factor_with(1, 9, false, &mut arena3).unwrap();
+    fill_and_factor(&mut without, (2, 9), &edges, &lambda, 0.1);
+    let a_priori = with.backward_error_bound(9, f64::INFINITY);
+    let a_posteriori = with.backward_error_bound(9, 0.0);
+    assert!(a_posteriori[0] < a_priori[0] && a_posteriori[1] < a_priori[1]);
+    assert_eq!(without.backward_error_bound(9, 0.0), a_priori);
+}
+
 /// On factors perturbed on purpose (L and D changed after the factorization), the residual is
 /// large and must still be the exact one: an underestimate of a wrong factor fails here.
 #[test]
@@ -1191,8 +1245,12 @@ fn certificate_factor<'a>(
     edges: &[sesync_core::Edge],
     arena: &mut Arena<'a>,
 ) -> sesync_core::matrices::Factor<'a> {
-    use sesync_core::matrices::{Factor, Kind};
-    Factor::new(Kind::Certificate, d, n, edges, 1, arena).expect("arena large enough")
+    use sesync_core::matrices::{Analysis, Kind};
+    let analysis =
+        Analysis::new(Kind::Certificate, d, n, edges, arena).expect("arena large enough");
+    analysis
+        .factor_with(1, n, true, arena)
+        .expect("arena large enough")
 }
 
 /// The certificate matrix of a ring (Lambda = 0, shift eta) filled into `f`; returns C = P A P^T
@@ -1204,18 +1262,14 @@ fn fill_and_factor(
     lambda: &[f64],
     eta: f64,
 ) -> DMatrix<f64> {
-    let (sym, values) = f.fill_target();
-    sesync_core::matrices::fill_certificate(&sym, d, n, edges, lambda, eta, values);
-    let c = sym.permuted_pattern();
-    let dim = sym.n();
-    let mut dense = DMatrix::zeros(dim, dim);
-    for col in 0..dim {
-        for k in c.col_range(col) {
-            let row = c.row_idx[k] as usize;
-            dense[(row, col)] = values[k];
-            dense[(col, row)] = values[k];
-        }
-    }
+    let perm = f.symbolic.perm();
+    let dim = perm.len();
+    let (pos, values) = f.fill_target();
+    sesync_core::matrices::fill_certificate(&pos, d, n, edges, lambda, eta, values);
+    let dense = DMatrix::from_fn(dim, dim, |r, c| {
+        pos.position(perm[r] as usize, perm[c] as usize)
+            .map_or(0.0, |k| values[k])
+    });
     f.factor()
         .expect("the shifted certificate matrix is positive definite");
     dense

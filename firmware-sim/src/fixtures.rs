@@ -108,13 +108,13 @@ pub const FIXTURES: [Fixture; 8] = [
         seed: 1,
     },
     Fixture {
-        name: "grid2d_s19",
+        name: "grid2d_s23",
         d: 2,
-        side: 19,
+        side: 23,
         p_lc: 0.1,
         kappa: 16.67,
         tau: 75.0,
-        seed: 0,
+        seed: 8,
     },
 ];
 

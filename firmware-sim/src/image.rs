@@ -12,8 +12,8 @@ use sesync_std::solve::{describe_solve_error, solve_graph};
 pub const GRAPHS: [(&str, &[u8]); 2] = [
     ("cube3d_s6", include_bytes!("../../fixtures/cube3d_s6.g2o")),
     (
-        "grid2d_s19",
-        include_bytes!("../../fixtures/grid2d_s19.g2o"),
+        "grid2d_s23",
+        include_bytes!("../../fixtures/grid2d_s23.g2o"),
     ),
 ];
 

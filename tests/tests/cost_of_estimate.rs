@@ -191,7 +191,7 @@ fn the_reported_cost_is_problem_1_of_the_returned_estimate() {
         "cube3d_s4.g2o",
         "grid2d_s8.g2o",
         "cube3d_s6.g2o",
-        "grid2d_s19.g2o",
+        "grid2d_s23.g2o",
     ] {
         check(&fixtures.join(name));
     }

@@ -9,7 +9,7 @@ use sesync_core::matrices::{
     fill_certificate, fill_rotational, fill_translational, objective, DataMatrices, Factor, Kind,
     PIN,
 };
-use sesync_core::sparse::SymbolicCholesky;
+use sesync_core::sparse::LPositions;
 use sesync_core::{Arena, Pose};
 use sesync_tests::dense;
 use sesync_tests::random::random_graph;
@@ -22,20 +22,12 @@ fn mat_rel(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
     (a - b).norm() / a.norm().max(b.norm()).max(1e-300)
 }
 
-/// Dense symmetric matrix from an upper-triangle pattern and values.
-/// The symmetric matrix a factor holds: its permuted copy C = P A P^T (upper triangle), filled in
-/// place through positions, read back in the original order.
-fn densify(sym: &SymbolicCholesky<'_>, values: &[f64]) -> DMatrix<f64> {
-    let (c, perm) = (sym.permuted_pattern(), sym.perm());
-    let mut m = DMatrix::zeros(sym.n(), sym.n());
-    for col in 0..sym.n() {
-        for k in c.col_range(col) {
-            let (i, j) = (perm[c.row_idx[k] as usize] as usize, perm[col] as usize);
-            m[(i, j)] = values[k];
-            m[(j, i)] = values[k];
-        }
-    }
-    m
+/// The symmetric matrix a factor holds before it is factored: A filled in place into L's
+/// storage through its positions, read back entry by entry in the original order.
+fn densify(pos: &LPositions<'_>, dim: usize, values: &[f64]) -> DMatrix<f64> {
+    DMatrix::from_fn(dim, dim, |i, j| {
+        pos.position(i, j).map_or(0.0, |k| values[k])
+    })
 }
 
 struct Buffers {
@@ -138,14 +130,14 @@ fn sparse_matrices_match_dense_definitions() {
             lw[(k, PIN)] = 0.0;
         }
         lw[(PIN, PIN)] = 1.0;
-        assert!(mat_rel(&densify(&sym, vals), &lw) < 1e-12);
+        assert!(mat_rel(&densify(&sym, n, vals), &lw) < 1e-12);
 
         // L(G~rho) (13) plus a shift.
         let mut r = Factor::new(Kind::Rotational, d, n, e, 1, &mut arena).unwrap();
         let (sym, vals) = r.fill_target();
         fill_rotational(&sym, d, n, e, 0.25, vals);
         let lg = dense::connection_laplacian(d, n, e) + DMatrix::identity(d * n, d * n) * 0.25;
-        assert!(mat_rel(&densify(&sym, vals), &lg) < 1e-12);
+        assert!(mat_rel(&densify(&sym, d * n, vals), &lg) < 1e-12);
 
         // M (17b) with the translation of PIN pinned, minus Lambda, plus eta on the rotation block.
         let mut c = Factor::new(Kind::Certificate, d, n, e, 1, &mut arena).unwrap();
@@ -180,7 +172,7 @@ fn sparse_matrices_match_dense_definitions() {
             mm[(n + k, n + k)] += 0.5;
         }
         assert!(
-            mat_rel(&densify(&sym, vals), &mm) < 1e-12,
+            mat_rel(&densify(&sym, n + d * n, vals), &mm) < 1e-12,
             "certificate matrix d={d} n={n}"
         );
     }

@@ -217,18 +217,19 @@ proptest! {
         let graph = g.graph();
         let one = run(&graph, &opts, 0.0);
         let r = one.result.unwrap();
-        prop_assert!(one.high_water.f64s <= one.plan.total.f64s);
-        prop_assert!(one.high_water.idx <= one.plan.total.idx);
+        prop_assert!(one.high_water.bytes() <= one.plan.total.bytes());
         prop_assert_eq!(one.plan.components, 1);
-        prop_assert_eq!(Some(one.high_water), one.plan.expected_high_water(&r));
+        prop_assert_eq!(
+            Some(one.high_water.bytes()),
+            one.plan.expected_high_water(&r).map(|q| q.bytes())
+        );
         if h.d == g.d {
             let both = disjoint_union(&g, &h);
             let graph = both.graph();
             let two = run(&graph, &opts, 0.0);
             prop_assert!(two.result.is_ok());
             prop_assert_eq!(two.plan.components, 2);
-            prop_assert!(two.high_water.f64s <= two.plan.total.f64s);
-            prop_assert!(two.high_water.idx <= two.plan.total.idx);
+            prop_assert!(two.high_water.bytes() <= two.plan.total.bytes());
         }
     }
 }
@@ -368,7 +369,10 @@ fn identical_measurements() {
         let a = run(&g, &Options::default(), 0.0);
         let r = a.result.unwrap();
         check_report(&r);
-        assert_eq!(Some(a.high_water), a.plan.expected_high_water(&r));
+        assert_eq!(
+            Some(a.high_water.bytes()),
+            a.plan.expected_high_water(&r).map(|q| q.bytes())
+        );
         println!(
             "d={d}: identical measurements on cycles: {:?}, cost {}",
             r.status, r.cost

@@ -152,5 +152,5 @@ fn disconnected_graph_solves_each_component() {
         fp.peak(s.report.max_rank, s.report.rank, esc)
     };
     let want = sesync_core::Req::idx(4 * n).and(peak(&sa).or(peak(&sb)));
-    assert_eq!(sol.high_water, want);
+    assert_eq!(sol.high_water.bytes(), want.bytes());
 }

@@ -5,7 +5,9 @@ use super::certificate_matrix::fill_certificate_abs_terms;
 use super::pattern::{build_pattern, kind_dim, Kind};
 use super::MatrixError;
 use crate::graph::Edge;
-use crate::sparse::{NumericCholesky, Ordering, SparseError, SymbolicCholesky, SymbolicSlots};
+use crate::sparse::{
+    LPositions, NumericCholesky, Ordering, SparseError, SymbolicCholesky, SymbolicSlots,
+};
 use crate::workspace::{Arena, Req};
 
 /// The symbolic analysis of one of the three matrices, kept for the whole solve: indices only
@@ -56,7 +58,7 @@ impl<'a> Analysis<'a> {
 
     /// Memory of [`Analysis::factor`] with `max_rhs` right-hand sides (`n` poses).
     pub fn factor_req(&self, max_rhs: usize, n: usize) -> Req {
-        Factor::req(&self.symbolic, max_rhs, n)
+        Factor::req(&self.symbolic, max_rhs, n, false)
     }
 
     /// A numeric factor of this analysis with solve scratch for `max_rhs` right-hand sides.
@@ -69,10 +71,29 @@ impl<'a> Analysis<'a> {
     where
         'a: 'b,
     {
+        self.factor_with(max_rhs, n, false, arena)
+    }
+
+    /// [`Self::factor`], keeping a copy of A when `keep_a` (the a posteriori residual of
+    /// [`Factor::backward_error_bound`] needs it; without it the a priori bound is used).
+    pub fn factor_with<'b>(
+        &self,
+        max_rhs: usize,
+        n: usize,
+        keep_a: bool,
+        arena: &mut Arena<'b>,
+    ) -> Result<Factor<'b>, SparseError>
+    where
+        'a: 'b,
+    {
         let symbolic: SymbolicCholesky<'b> = self.symbolic;
         let dim = symbolic.n();
-        arena.check(Factor::req(&symbolic, max_rhs, n))?;
-        let numeric = NumericCholesky::new(&symbolic, arena)?;
+        arena.check(Factor::req(&symbolic, max_rhs, n, keep_a))?;
+        let numeric = if keep_a {
+            NumericCholesky::new_keeping_a(&symbolic, arena)?
+        } else {
+            NumericCholesky::new(&symbolic, arena)?
+        };
         // At least two vectors (and two index vectors): the rounding bound needs them.
         let work = arena.f64s(Factor::work_len(dim, max_rhs, n))?;
         let iwork = arena.idx(2 * dim)?;
@@ -136,10 +157,11 @@ impl<'a> Factor<'a> {
         Ok(analysis.factor(max_rhs, n, arena)?)
     }
 
-    /// Memory of a factor of `sym` with `max_rhs` right-hand sides: numeric factor and scratch.
-    pub fn req(sym: &SymbolicCholesky<'_>, max_rhs: usize, n: usize) -> Req {
+    /// Memory of a factor of `sym` with `max_rhs` right-hand sides (and a copy of A when
+    /// `keep_a`): numeric factor and scratch.
+    pub fn req(sym: &SymbolicCholesky<'_>, max_rhs: usize, n: usize, keep_a: bool) -> Req {
         let dim = sym.n();
-        NumericCholesky::req(sym)
+        NumericCholesky::req_of(dim, sym.nnz_a(), sym.nnz_l(), keep_a)
             .and(Req::f64s(Self::work_len(dim, max_rhs, n)))
             .and(Req::idx(2 * dim))
     }
@@ -152,9 +174,10 @@ impl<'a> Factor<'a> {
             .max(dim + n)
     }
 
-    /// Where to fill the matrix: its positions and the values they index (zeroed by the fills).
-    pub fn fill_target(&mut self) -> (SymbolicCholesky<'a>, &mut [f64]) {
-        (self.symbolic, self.numeric.c_values_mut())
+    /// Where to fill the matrix: its positions in the factor's own storage and that storage
+    /// (zeroed), see [`NumericCholesky::fill_target`].
+    pub fn fill_target(&mut self) -> (LPositions<'_>, &mut [f64]) {
+        self.numeric.fill_target(&self.symbolic)
     }
 
     /// Sizes for reports.
@@ -174,9 +197,11 @@ impl<'a> Factor<'a> {
     /// when the a priori bound exceeds `enough`.
     pub fn backward_error_bound(&mut self, split: usize, enough: f64) -> [f64; 2] {
         let lp = self.symbolic.l_col_ptr();
-        let li = self.numeric.l_row_idx();
-        let lx = self.numeric.l_values();
-        let dv = self.numeric.d();
+        let (li, lx, dv) = (
+            self.numeric.l_row_idx(),
+            self.numeric.l_values(),
+            self.numeric.d(),
+        );
         let n = dv.len();
         // Componentwise |dA_ij| <= gamma_{k_ij} (|L||D||L^T|)_ij with k_ij <= (entries of row i of L) + 1,
         // so row i of dA sums to at most gamma_{c_i + 1} (|L||D||L^T| 1)_i: a per-row gamma.
@@ -247,8 +272,9 @@ impl<'a> Factor<'a> {
 
     /// Bound on ||A_fp - A||_2 for the certificate matrix A assembled in floating point (A_fp):
     /// entry-wise |error| <= gamma_t sum |terms| (t terms, t <= 2 max degree + 4), and the 2-norm of
-    /// the symmetric error is at most its largest absolute row sum. Overwrites the factor's copy of A
-    /// (refilled before every factorization; L and D stay as they are). Per block of rows: `[translation rows, rotation rows]`.
+    /// the symmetric error is at most its largest absolute row sum. The terms are summed in the
+    /// factor's storage, so this ends the factorization (the next one refills it). Per block of
+    /// rows: `[translation rows, rotation rows]`.
     #[allow(clippy::too_many_arguments)]
     pub fn assembly_error_bound(
         &mut self,
@@ -266,19 +292,26 @@ impl<'a> Factor<'a> {
             deg[e.j as usize] += 1.0;
         }
         let sym = self.symbolic;
-        let values = self.numeric.c_values_mut();
-        fill_certificate_abs_terms(&sym, d, n, edges, lambda, eta, values);
-        // Absolute row sums of the symmetric matrix, from C = P A P^T (original row = perm[row]).
+        {
+            let (pos, values) = self.numeric.fill_target(&sym);
+            fill_certificate_abs_terms(&pos, d, n, edges, lambda, eta, values);
+        }
+        // Absolute row sums of the symmetric matrix over L's pattern (which holds A's; its other
+        // slots are 0) and the diagonal, in factor order (original row = perm[row]).
         let rs = &mut rs[..dim];
         rs.fill(0.0);
-        let (c, perm) = (sym.permuted_pattern(), sym.perm());
+        let (lp, perm) = (sym.l_col_ptr(), sym.perm());
+        let (li, lx, diag) = (
+            self.numeric.l_row_idx(),
+            self.numeric.l_values(),
+            self.numeric.d(),
+        );
         for col in 0..dim {
-            for k in c.col_range(col) {
-                let row = c.row_idx[k] as usize;
-                rs[perm[row] as usize] += values[k];
-                if row != col {
-                    rs[perm[col] as usize] += values[k];
-                }
+            rs[perm[col] as usize] += diag[col];
+            for k in lp[col] as usize..lp[col + 1] as usize {
+                let row = li[k] as usize;
+                rs[perm[row] as usize] += lx[k];
+                rs[perm[col] as usize] += lx[k];
             }
         }
         // Row r belongs to vertex k (translation row k, or rotation rows n + d k ..); every entry of

@@ -3,7 +3,7 @@
 
 use super::PIN;
 use crate::graph::Edge;
-use crate::sparse::{CscRef, SymbolicCholesky};
+use crate::sparse::{CscRef, LPositions, SymbolicCholesky};
 use crate::workspace::{Arena, OutOfMemory, Req};
 
 /// Where entry (row, col) of a symmetric matrix is stored: the fills write through this, so the
@@ -16,6 +16,12 @@ pub trait Positions {
 impl Positions for Pattern<'_> {
     fn position(&self, row: usize, col: usize) -> Option<usize> {
         Pattern::position(self, row, col)
+    }
+}
+
+impl Positions for LPositions<'_> {
+    fn position(&self, row: usize, col: usize) -> Option<usize> {
+        LPositions::position(self, row, col)
     }
 }
 

@@ -94,6 +94,8 @@ pub struct Footprint {
     pub cholesky: bool,
     /// LOBPCG block size.
     pub eig_block: usize,
+    /// The certificate factor keeps a copy of its matrix ([`Options::residual_copy`]).
+    pub residual_copy: bool,
 }
 
 impl Footprint {
@@ -116,6 +118,7 @@ impl Footprint {
             chordal: opts.init == Initialization::Chordal,
             cholesky: opts.preconditioner == Preconditioner::RegularizedCholesky,
             eig_block: opts.eig_block_size,
+            residual_copy: opts.residual_copy,
         }
     }
 
@@ -123,7 +126,8 @@ impl Footprint {
     /// scratch for `max_rhs` right-hand sides.
     pub fn factor_req(&self, k: usize, max_rhs: usize) -> Req {
         let f = self.factors[k];
-        NumericCholesky::req_of(f.dim, f.nnz_a, f.nnz_l)
+        let keep_a = k == CERTIFICATE && self.residual_copy;
+        NumericCholesky::req_of(f.dim, f.nnz_a, f.nnz_l, keep_a)
             .and(Req::f64s(Factor::work_len(f.dim, max_rhs, self.n)))
             .and(Req::idx(2 * f.dim))
     }

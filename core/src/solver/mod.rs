@@ -92,6 +92,7 @@ fn solve_connected_into(
         clock,
         limits: opts.limits,
         eig_block: opts.eig_block_size,
+        residual_copy: opts.residual_copy,
         optimize_us: 0,
         verify_us: 0,
         write: &mut write,

@@ -53,6 +53,11 @@ pub struct Options {
     /// Bytes of workspace the solve may use (`usize::MAX`: all of the arena). The staircase climbs
     /// only as high as its phases fit in the smaller of this and the arena ([`super::Report::max_rank`]).
     pub memory_limit: usize,
+    /// Keep a copy of the certificate matrix beside its factor, for the a posteriori residual
+    /// C - L D L^T (a floating-point floor far tighter than the a priori one on large graphs).
+    /// Off in [`Options::firmware`]: the factor then holds only L and D (A is filled into L's own
+    /// storage), and the a priori floor is used.
+    pub residual_copy: bool,
 }
 
 impl Default for Options {
@@ -73,6 +78,7 @@ impl Default for Options {
             polish_rounds: 3,
             seed: 0x5e5e_5e5e,
             memory_limit: usize::MAX,
+            residual_copy: true,
         }
     }
 }
@@ -83,11 +89,13 @@ impl Options {
     /// less is one d n vector less in eight buffers), and the Jacobi preconditioner, which needs
     /// no factor while optimizing (15-25% less memory on cube-shaped graphs, at 2-5 times the
     /// Hessian products; on long trajectories far more, so hosts keep the Cholesky default).
-    /// The staircase still climbs up to r_max = 10 where the arena holds it.
+    /// The staircase still climbs up to r_max = 10 where the arena holds it. No copy of the
+    /// certificate matrix is kept ([`Options::residual_copy`]).
     pub fn firmware(d: usize) -> Options {
         Options {
             r0: d + 1,
             preconditioner: Preconditioner::Jacobi,
+            residual_copy: false,
             ..Options::default()
         }
     }

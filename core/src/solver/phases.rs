@@ -46,6 +46,8 @@ pub(super) struct Phases<'s, 'a, 'g> {
     pub limits: WorkLimits,
     /// LOBPCG block size.
     pub eig_block: usize,
+    /// The certificate factor keeps a copy of its matrix.
+    pub residual_copy: bool,
     /// Microseconds in the trust region and in verification (certificate, eigen-solver).
     pub optimize_us: u64,
     pub verify_us: u64,
@@ -154,7 +156,7 @@ impl<'a, 'g> Phases<'_, 'a, 'g> {
         &mut self,
         f: impl FnOnce(&mut Certificate<'_, '_>) -> Result<T, SolveError>,
     ) -> Result<T, SolveError> {
-        let n = self.n;
+        let (n, keep_a) = (self.n, self.residual_copy);
         let t0 = self.clock.micros();
         let Phases {
             arena,
@@ -163,7 +165,7 @@ impl<'a, 'g> Phases<'_, 'a, 'g> {
             ..
         } = self;
         let out = in_scope!(arena, |s| {
-            let mut factor = cert.factor(1, n, &mut s)?;
+            let mut factor = cert.factor_with(1, n, keep_a, &mut s)?;
             f(&mut Certificate {
                 factor: &mut factor,
                 lambda,

@@ -13,7 +13,7 @@ pub mod solve;
 pub mod symbolic;
 
 pub use csc::{CscMut, CscRef};
-pub use numeric::NumericCholesky;
+pub use numeric::{LPositions, NumericCholesky};
 pub use solve::{permute_rows, solve_req, unpermute_rows};
 pub use symbolic::{Ordering, SymbolicCholesky, SymbolicSlots};
 
@@ -65,6 +65,8 @@ pub enum SparseError {
     SymbolicMismatch,
     /// A solve was asked of a factor whose last factorization failed or never ran.
     NotFactored,
+    /// The a posteriori residual needs the copy of A that this factor does not keep.
+    NoCopyOfA,
     /// Pivot D_k <= 0 or non-finite; `column` is the original (unpermuted) index.
     NotPositiveDefinite { column: usize },
     /// An internal invariant failed (a bug, reported instead of panicking).

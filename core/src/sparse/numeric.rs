@@ -2,6 +2,13 @@
 //! pattern is the row subtree of k in the elimination tree. All memory is carved in
 //! [`NumericCholesky::new`]; [`NumericCholesky::factor`] allocates nothing and can run any number
 //! of times with new values of the same pattern.
+//!
+//! A is not stored beside L: L's pattern (computed when the factor is made) contains A's, so A's
+//! values are filled into L's own storage ([`NumericCholesky::fill_target`], strictly lower
+//! entries at their L positions, the diagonal where D goes), and row k of the factorization reads
+//! column k of C = P A P^T from the slots that row k of L then overwrites. A copy of A in C's entry
+//! order is kept only when asked for ([`NumericCholesky::new_keeping_a`]): the a posteriori
+//! residual C - L D L^T needs it.
 
 use super::csc::check_len;
 use super::symbolic::SymbolicCholesky;
@@ -13,16 +20,17 @@ use crate::workspace::{Arena, Req};
 pub struct NumericCholesky<'a> {
     /// Matrix order.
     pub(super) n: usize,
-    /// Row indices of L's strictly lower part, columns as in the symbolic `l_col_ptr`.
+    /// Row indices of L's strictly lower part, columns as in the symbolic `l_col_ptr` (sorted,
+    /// computed once by [`Self::new`]).
     pub(super) l_row_idx: &'a mut [u32],
-    /// Values of L's strictly lower part.
-    pub(super) l_values: &'a mut [f64],
-    /// Pivots D, in factor (permuted) order.
-    pub(super) d: &'a mut [f64],
+    /// Values of L's strictly lower part (nnz_l), then the pivots D in factor (permuted) order (n).
+    /// Before a factorization: A's entries at the same places ([`Self::fill_target`]).
+    pub(super) store: &'a mut [f64],
     /// 1 / D, for the solves.
     pub(super) d_inv: &'a mut [f64],
-    /// A's values scattered into C = P A P^T.
-    c_values: &'a mut [f64],
+    /// A copy of C = P A P^T's values as last factored (entry order of the symbolic's
+    /// `permuted_pattern`), or empty when not kept.
+    a_copy: &'a mut [f64],
     /// Dense accumulator for one row of L.
     y: &'a mut [f64],
     /// `mark[i] == k` once node i joined the pattern of row k.
@@ -40,44 +48,93 @@ pub struct NumericCholesky<'a> {
 impl<'a> NumericCholesky<'a> {
     /// Exact memory [`Self::new`] carves for this analysis.
     pub fn req(sym: &SymbolicCholesky<'_>) -> Req {
-        Self::req_of(sym.n(), sym.nnz_a(), sym.nnz_l())
+        Self::req_of(sym.n(), sym.nnz_a(), sym.nnz_l(), false)
     }
 
-    /// [`Self::req`] from the sizes alone: order n, entries of A's upper triangle and of L.
-    pub const fn req_of(n: usize, nnz_a: usize, nnz_l: usize) -> Req {
+    /// [`Self::req`] from the sizes alone: order n, entries of A's upper triangle and of L, and
+    /// whether a copy of A is kept ([`Self::new_keeping_a`]).
+    pub const fn req_of(n: usize, nnz_a: usize, nnz_l: usize, keep_a: bool) -> Req {
+        let copy = if keep_a { nnz_a } else { 0 };
         Req::f64s(
             nnz_l
-                .saturating_add(nnz_a)
+                .saturating_add(copy)
                 .saturating_add(n.saturating_mul(3)),
         )
         .and(Req::idx(nnz_l.saturating_add(n.saturating_mul(4))))
     }
 
-    /// Carves the factor's storage and workspaces from `arena` (nothing is allocated later).
+    /// Carves the factor's storage and workspaces from `arena` (nothing is allocated later) and
+    /// computes L's pattern.
     pub fn new(sym: &SymbolicCholesky<'_>, arena: &mut Arena<'a>) -> Result<Self, SparseError> {
-        arena.check(Self::req(sym))?;
-        let n = sym.n();
-        Ok(NumericCholesky {
+        Self::carve(sym, false, arena)
+    }
+
+    /// [`Self::new`], also keeping a copy of A as factored, for [`Self::residual_row_sums`].
+    pub fn new_keeping_a(
+        sym: &SymbolicCholesky<'_>,
+        arena: &mut Arena<'a>,
+    ) -> Result<Self, SparseError> {
+        Self::carve(sym, true, arena)
+    }
+
+    fn carve(
+        sym: &SymbolicCholesky<'_>,
+        keep_a: bool,
+        arena: &mut Arena<'a>,
+    ) -> Result<Self, SparseError> {
+        let (n, nnz_a, nnz_l) = (sym.n(), sym.nnz_a(), sym.nnz_l());
+        arena.check(Self::req_of(n, nnz_a, nnz_l, keep_a))?;
+        let mut num = NumericCholesky {
             n,
-            l_row_idx: arena.idx(sym.nnz_l())?,
-            l_values: arena.f64s(sym.nnz_l())?,
-            d: arena.f64s(n)?,
+            l_row_idx: arena.idx(nnz_l)?,
+            store: arena.f64s(nnz_l + n)?,
             d_inv: arena.f64s(n)?,
-            c_values: arena.f64s(sym.nnz_a())?,
+            a_copy: arena.f64s(if keep_a { nnz_a } else { 0 })?,
             y: arena.f64s(n)?,
             mark: arena.idx(n)?,
             stack: arena.idx(n)?,
             path: arena.idx(n)?,
             l_next: arena.idx(n)?,
             factored: false,
-        })
+        };
+        num.symbolic_rows(sym)?;
+        Ok(num)
+    }
+
+    /// L's row indices: row k joins column j for every j in the reach of C[:, k] in the
+    /// elimination tree, in increasing k (so every column is sorted).
+    fn symbolic_rows(&mut self, sym: &SymbolicCholesky<'_>) -> Result<(), SparseError> {
+        let (c, parent, l_col_ptr) = (sym.permuted_pattern(), sym.parent(), sym.l_col_ptr());
+        let n = self.n;
+        self.mark.fill(NONE);
+        self.l_next.copy_from_slice(&l_col_ptr[..n]);
+        for k in 0..n {
+            self.mark[k] = k as u32;
+            for &i in &c.row_idx[c.col_range(k)] {
+                let mut x = i as usize;
+                while self.mark[x] != k as u32 {
+                    self.mark[x] = k as u32;
+                    let slot = self.l_next[x] as usize;
+                    if slot >= l_col_ptr[x + 1] as usize {
+                        return Err(SparseError::Internal);
+                    }
+                    self.l_row_idx[slot] = k as u32;
+                    self.l_next[x] += 1;
+                    x = parent[x] as usize;
+                    if x >= n {
+                        return Err(SparseError::Internal);
+                    }
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Errors unless this factor was made for `sym`'s shape.
     pub(super) fn check_symbolic(&self, sym: &SymbolicCholesky<'_>) -> Result<(), SparseError> {
         if sym.n() != self.n
             || sym.nnz_l() != self.l_row_idx.len()
-            || sym.nnz_a() != self.c_values.len()
+            || !(self.a_copy.is_empty() || sym.nnz_a() == self.a_copy.len())
         {
             return Err(SparseError::SymbolicMismatch);
         }
@@ -100,29 +157,42 @@ impl<'a> NumericCholesky<'a> {
         if !sym.has_map() {
             return Err(SparseError::SymbolicMismatch);
         }
-        self.scatter(sym, a_values);
+        self.scatter(sym, a_values)?;
         self.factor_filled(sym)
     }
 
-    /// C's values (entry order of `sym.permuted_pattern()`), to fill in place through
-    /// [`SymbolicCholesky::position`] before [`Self::factor_filled`]. Marks the factor stale.
-    pub fn c_values_mut(&mut self) -> &mut [f64] {
+    /// Where to fill A before [`Self::factor_filled`]: its positions in this factor's storage
+    /// (see [`LPositions`]) and the storage itself, zeroed. Marks the factor stale.
+    pub fn fill_target<'s>(
+        &'s mut self,
+        sym: &SymbolicCholesky<'s>,
+    ) -> (LPositions<'s>, &'s mut [f64]) {
         self.factored = false;
-        self.c_values
+        self.store.fill(0.0);
+        (
+            LPositions {
+                iperm: sym.iperm(),
+                l_col_ptr: sym.l_col_ptr(),
+                l_row_idx: self.l_row_idx,
+                nnz_l: self.l_row_idx.len(),
+            },
+            self.store,
+        )
     }
 
-    /// Factors the values already in C (see [`Self::c_values_mut`]): no copy of A is kept.
+    /// Factors the values filled through [`Self::fill_target`] in place.
     pub fn factor_filled(&mut self, sym: &SymbolicCholesky<'_>) -> Result<(), SparseError> {
         self.check_symbolic(sym)?;
         self.factored = false;
         self.mark.fill(NONE);
         self.y.fill(0.0);
         let l_col_ptr = sym.l_col_ptr();
+        let nnz_l = self.l_row_idx.len();
         self.l_next.copy_from_slice(&l_col_ptr[..self.n]);
         for k in 0..self.n {
-            let top = self.row_pattern(sym, k)?;
+            let top = self.row_pattern(sym, k, Source::Store)?;
             let dk = self.eliminate_row(l_col_ptr, k, top)?;
-            self.d[k] = dk;
+            self.store[nnz_l + k] = dk;
             if !(dk > 0.0 && dk.is_finite()) {
                 return Err(SparseError::NotPositiveDefinite {
                     column: sym.perm()[k] as usize,
@@ -134,24 +204,60 @@ impl<'a> NumericCholesky<'a> {
         Ok(())
     }
 
-    /// Copies A's values to their places in C.
-    fn scatter(&mut self, sym: &SymbolicCholesky<'_>, a_values: &[f64]) {
+    /// Copies A's values (entry order of the analysed A) to their places in the storage.
+    fn scatter(&mut self, sym: &SymbolicCholesky<'_>, a_values: &[f64]) -> Result<(), SparseError> {
+        self.store.fill(0.0);
+        let c = sym.permuted_pattern();
         for (&q, &v) in sym.a_to_c().iter().zip(a_values) {
-            self.c_values[q as usize] = v;
+            let q = q as usize;
+            // The column of C's entry q, then its place in L (or D).
+            let col = c
+                .col_ptr
+                .partition_point(|&x| x as usize <= q)
+                .saturating_sub(1);
+            let row = c.row_idx.get(q).ok_or(SparseError::Internal)?;
+            // C is upper (row <= col): the entry is L(col, row), in column `row` of L.
+            let pos = lower_position(sym.l_col_ptr(), self.l_row_idx, col, *row as usize)
+                .ok_or(SparseError::Internal)?;
+            self.store[pos] = v;
         }
+        Ok(())
     }
 
     /// Loads column k of C (above the diagonal) into `y` and finds row k's pattern; returns `top`.
-    fn row_pattern(&mut self, sym: &SymbolicCholesky<'_>, k: usize) -> Result<usize, SparseError> {
+    /// From the storage, C(i, k) is the slot of row k in column i of L (its cursor `l_next[i]`)
+    /// and C(k, k) the slot of D_k; the copy of A is read in C's own entry order.
+    fn row_pattern(
+        &mut self,
+        sym: &SymbolicCholesky<'_>,
+        k: usize,
+        from: Source,
+    ) -> Result<usize, SparseError> {
         let c = sym.permuted_pattern();
         let parent = sym.parent();
         let n = self.n;
+        let nnz_l = self.l_row_idx.len();
         let mut top = n;
         self.mark[k] = k as u32;
         self.y[k] = 0.0;
         for p in c.col_range(k) {
             let i = c.row_idx[p] as usize;
-            self.y[i] += self.c_values[p];
+            let v = match from {
+                Source::Copy => self.a_copy[p],
+                Source::Store => {
+                    let slot = if i == k {
+                        nnz_l + k
+                    } else {
+                        self.l_next[i] as usize
+                    };
+                    let v = self.store[slot];
+                    if let Some(copy) = self.a_copy.get_mut(p) {
+                        *copy = v;
+                    }
+                    v
+                }
+            };
+            self.y[i] += v;
             // Climb the tree from i until the pattern is reached, then push the path.
             let mut len = 0;
             let mut x = i;
@@ -181,8 +287,8 @@ impl<'a> NumericCholesky<'a> {
         top: usize,
     ) -> Result<f64, SparseError> {
         let y = &mut *self.y;
-        let l_row_idx = &mut *self.l_row_idx;
-        let l_values = &mut *self.l_values;
+        let l_row_idx = &*self.l_row_idx;
+        let l_values = &mut self.store[..l_row_idx.len()];
         let mut dk = y[k];
         y[k] = 0.0;
         for &j in &self.stack[top..self.n] {
@@ -199,7 +305,9 @@ impl<'a> NumericCholesky<'a> {
             }
             let lkj = yj * self.d_inv[j];
             dk -= yj * lkj;
-            l_row_idx[end] = k as u32;
+            if l_row_idx[end] as usize != k {
+                return Err(SparseError::Internal);
+            }
             l_values[end] = lkj;
             self.l_next[j] += 1;
         }
@@ -208,12 +316,12 @@ impl<'a> NumericCholesky<'a> {
 
     /// Pivots D in factor order (entry k belongs to original index `perm[k]`).
     pub fn d(&self) -> &[f64] {
-        self.d
+        &self.store[self.l_row_idx.len()..]
     }
 
     /// Smallest pivot (a cheap positive-definiteness margin); +inf for n = 0.
     pub fn min_pivot(&self) -> f64 {
-        self.d.iter().fold(f64::INFINITY, |m, &v| m.min(v))
+        self.d().iter().fold(f64::INFINITY, |m, &v| m.min(v))
     }
 
     /// Row indices of L's strictly lower part (columns given by the symbolic `l_col_ptr`).
@@ -223,7 +331,7 @@ impl<'a> NumericCholesky<'a> {
 
     /// Values of L's strictly lower part.
     pub fn l_values(&self) -> &[f64] {
-        self.l_values
+        &self.store[..self.l_row_idx.len()]
     }
 
     /// L's values and the pivots D, writable: a test hook to perturb a finished factor on
@@ -231,7 +339,7 @@ impl<'a> NumericCholesky<'a> {
     /// used by the solves is not updated.
     #[doc(hidden)]
     pub fn factor_values_mut(&mut self) -> (&mut [f64], &mut [f64]) {
-        (self.l_values, self.d)
+        self.store.split_at_mut(self.l_row_idx.len())
     }
 
     /// Whether the last factorization succeeded.
@@ -264,6 +372,9 @@ impl<'a> NumericCholesky<'a> {
         if !self.factored {
             return Err(SparseError::NotFactored);
         }
+        if self.a_copy.len() != sym.nnz_a() {
+            return Err(SparseError::NoCopyOfA);
+        }
         let shortest = xl.len().min(row_sums.len()).min(seen.len()).min(list.len());
         if shortest < n {
             return Err(SparseError::DimensionMismatch {
@@ -284,13 +395,14 @@ impl<'a> NumericCholesky<'a> {
         self.mark.fill(NONE);
         let l_col_ptr = sym.l_col_ptr();
         let c = sym.permuted_pattern();
+        let nnz_l = self.l_row_idx.len();
         // Replay the up-looking order: when row k is processed, its entry in column j sits at the
         // cursor l_next[j] (rows are appended to each column in increasing order).
         self.l_next.copy_from_slice(&l_col_ptr[..n]);
         for k in 0..n {
             // row_pattern loads y = C[:, k] (upper part, rows <= k, no duplicates) while finding
             // row k's pattern; negate it so that x = -C[:, k] + (L D L^T)[:, k] accumulates below.
-            let top = self.row_pattern(sym, k)?;
+            let top = self.row_pattern(sym, k, Source::Copy)?;
             let mut touched_top = n;
             for p in c.col_range(k) {
                 let i = c.row_idx[p] as usize;
@@ -308,11 +420,11 @@ impl<'a> NumericCholesky<'a> {
                 if pk >= l_col_ptr[j + 1] as usize || self.l_row_idx[pk] as usize != k {
                     return Err(SparseError::Internal);
                 }
-                let (wh, wl) = two_prod(self.l_values[pk], self.d[j]);
+                let (wh, wl) = two_prod(self.store[pk], self.store[nnz_l + j]);
                 let start = l_col_ptr[j] as usize;
                 for q in start..=pk {
                     let i = self.l_row_idx[q] as usize;
-                    let lij = self.l_values[q];
+                    let lij = self.store[q];
                     let (ph, pl) = two_prod(wh, lij);
                     dd_add(&mut self.y[i], &mut xl[i], ph, pl + wl * lij);
                     if seen[i] != k as u32 {
@@ -329,7 +441,7 @@ impl<'a> NumericCholesky<'a> {
                 }
                 self.l_next[j] += 1;
             }
-            dd_add(&mut self.y[k], &mut xl[k], self.d[k], 0.0);
+            dd_add(&mut self.y[k], &mut xl[k], self.store[nnz_l + k], 0.0);
             if seen[k] != k as u32 {
                 seen[k] = k as u32;
                 touched_top -= 1;
@@ -354,6 +466,50 @@ impl<'a> NumericCholesky<'a> {
     pub(super) fn check_block(&self, len: usize, nrhs: usize) -> Result<(), SparseError> {
         check_len(len, self.n.saturating_mul(nrhs))
     }
+}
+
+/// Where [`NumericCholesky::row_pattern`] reads C.
+#[derive(Clone, Copy)]
+enum Source {
+    /// The factor's storage, before row k overwrites it (also refreshing the copy, if kept).
+    Store,
+    /// The copy of A.
+    Copy,
+}
+
+/// Where entry (i, j) of A (original indices, either triangle) is filled in a factor's storage:
+/// a strictly lower entry of P A P^T at its slot in L (binary search in L's sorted column), a
+/// diagonal entry at D's.
+#[derive(Clone, Copy, Debug)]
+pub struct LPositions<'s> {
+    iperm: &'s [u32],
+    l_col_ptr: &'s [u32],
+    l_row_idx: &'s [u32],
+    nnz_l: usize,
+}
+
+impl LPositions<'_> {
+    /// Storage position of entry (i, j) of A, if L's pattern holds it.
+    pub fn position(&self, i: usize, j: usize) -> Option<usize> {
+        let (a, b) = (*self.iperm.get(i)? as usize, *self.iperm.get(j)? as usize);
+        if a == b {
+            return Some(self.nnz_l + a);
+        }
+        lower_position(self.l_col_ptr, self.l_row_idx, a.max(b), a.min(b))
+    }
+}
+
+/// Slot of L(row, col) (row > col, permuted order) in L's storage, or of D_col when row == col.
+fn lower_position(l_col_ptr: &[u32], l_row_idx: &[u32], row: usize, col: usize) -> Option<usize> {
+    if row == col {
+        return Some(l_row_idx.len() + col);
+    }
+    let (lo, hi) = (
+        *l_col_ptr.get(col)? as usize,
+        *l_col_ptr.get(col + 1)? as usize,
+    );
+    let rows = l_row_idx.get(lo..hi)?;
+    rows.binary_search(&(row as u32)).ok().map(|k| lo + k)
 }
 
 /// Error-free product: a * b = hi + lo exactly (fused multiply-add).

@@ -103,7 +103,7 @@ impl NumericCholesky<'_> {
                     continue;
                 }
                 for p in lp[j] as usize..lp[j + 1] as usize {
-                    y[self.l_row_idx[p] as usize] -= self.l_values[p] * yj;
+                    y[self.l_row_idx[p] as usize] -= self.store[p] * yj;
                 }
             }
             return Ok(());
@@ -114,7 +114,7 @@ impl NumericCholesky<'_> {
             let yj = &head[j * nrhs..];
             for p in lp[j] as usize..lp[j + 1] as usize {
                 let r = self.l_row_idx[p] as usize - (j + 1);
-                let l = self.l_values[p];
+                let l = self.store[p];
                 for (t, s) in tail[r * nrhs..(r + 1) * nrhs].iter_mut().zip(yj) {
                     *t -= l * s;
                 }
@@ -155,7 +155,7 @@ impl NumericCholesky<'_> {
             for j in (0..self.n).rev() {
                 let mut s = y[j];
                 for p in lp[j] as usize..lp[j + 1] as usize {
-                    s -= self.l_values[p] * y[self.l_row_idx[p] as usize];
+                    s -= self.store[p] * y[self.l_row_idx[p] as usize];
                 }
                 y[j] = s;
             }
@@ -166,7 +166,7 @@ impl NumericCholesky<'_> {
             let yj = &mut head[j * nrhs..];
             for p in lp[j] as usize..lp[j + 1] as usize {
                 let r = self.l_row_idx[p] as usize - (j + 1);
-                let l = self.l_values[p];
+                let l = self.store[p];
                 for (s, t) in yj.iter_mut().zip(&tail[r * nrhs..(r + 1) * nrhs]) {
                     *s -= l * t;
                 }

@@ -40,8 +40,8 @@ const GRAPHS: [(&str, &[u8]); 2] = [
         include_bytes!("../../../fixtures/cube3d_s6.g2o"),
     ),
     (
-        "grid2d_s19",
-        include_bytes!("../../../fixtures/grid2d_s19.g2o"),
+        "grid2d_s23",
+        include_bytes!("../../../fixtures/grid2d_s23.g2o"),
     ),
 ];
 

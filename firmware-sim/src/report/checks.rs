@@ -295,10 +295,11 @@ fn plan_checks(g: &mut GraphResult, checks: &mut Vec<Check>, s: &Solved) {
     g.memory.plan_over_high_water = Some(over);
     checks.push(fatal(
         "plan_bounds_high_water",
-        hw.f64s <= plan.f64s && hw.idx <= plan.idx,
+        hw.bytes() <= plan.bytes(),
         format!(
-            "high-water {} f64 + {} idx <= plan {} f64 + {} idx",
-            hw.f64s, hw.idx, plan.f64s, plan.idx
+            "high-water {} bytes <= plan {} bytes",
+            hw.bytes(),
+            plan.bytes()
         ),
     ));
     // Exact: the high-water mark is the plan's peak for the rank the staircase reached (the
@@ -306,7 +307,7 @@ fn plan_checks(g: &mut GraphResult, checks: &mut Vec<Check>, s: &Solved) {
     if let Some(want) = s.plan.expected_high_water(&s.report) {
         checks.push(fatal(
             "plan_exact",
-            hw == want,
+            hw.bytes() == want.bytes(),
             format!(
                 "high-water {} bytes == plan at rank {} ({} bytes; {} at r_max)",
                 hw.bytes(),
@@ -320,7 +321,7 @@ fn plan_checks(g: &mut GraphResult, checks: &mut Vec<Check>, s: &Solved) {
     let shw = s.scratch_high_water;
     checks.push(fatal(
         "plan_scratch_bounds_high_water",
-        shw.f64s <= scratch_req.f64s && shw.idx <= scratch_req.idx,
+        shw.bytes() <= scratch_req.bytes(),
         format!(
             "planning high-water {} bytes <= scratch requirement {} bytes",
             shw.bytes(),
