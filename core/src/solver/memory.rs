@@ -4,7 +4,7 @@
 //!
 //! Held for the whole solve (in this order): the symbolic analyses (indices only) of the
 //! translational matrix, of the rotational one when the Cholesky preconditioner needs it, and of
-//! the certificate matrix; the point Y (r_top d n), Lambda (n d^2) and the Jacobi diagonal (n).
+//! the certificate matrix unless each verification makes its own; the point Y (r_top d n), Lambda (n d^2) and the Jacobi diagonal (n).
 //! Then, one at a time, each phase that makes Q~ products first carves the data matrices for its
 //! rank ([`Footprint::data`]: the translational factor, refactored in the phase, with its solve
 //! scratch), so that no translational factor is held beside the certificate factor:
@@ -12,7 +12,8 @@
 //!   the rotational factor (and its analysis, when it is not held) and the chordal rotations;
 //! - optimize(r): data, the preconditioner factor (Cholesky only) and the trust region's 7 r d n
 //!   vectors;
-//! - verify(r): Y Q~ (r d n) with data, then (both released) the certificate factor;
+//! - verify(r): Y Q~ (r d n) with data, then (both released) the certificate factor (and its
+//!   analysis, when it is not held);
 //! - escape(r): data at r + 1, the preconditioner factor, the eigen-solver's blocks, and two
 //!   (r + 1) d n points;
 //! - round: data at d, rotations and translations (the cost is summed edge by edge).
@@ -96,6 +97,9 @@ pub struct Footprint {
     pub eig_block: usize,
     /// The certificate factor keeps a copy of its matrix ([`Options::residual_copy`]).
     pub residual_copy: bool,
+    /// The certificate analysis is held for the whole solve
+    /// ([`Options::hold_certificate_analysis`]); otherwise each verification makes its own.
+    pub holds_certificate: bool,
 }
 
 impl Footprint {
@@ -119,6 +123,7 @@ impl Footprint {
             cholesky: opts.preconditioner == Preconditioner::RegularizedCholesky,
             eig_block: opts.eig_block_size,
             residual_copy: opts.residual_copy,
+            holds_certificate: opts.hold_certificate_analysis,
         }
     }
 
@@ -143,6 +148,7 @@ impl Footprint {
         [TRANSLATIONAL, ROTATIONAL, CERTIFICATE]
             .into_iter()
             .filter(|&k| k != ROTATIONAL || self.holds_rotational())
+            .filter(|&k| k != CERTIFICATE || self.holds_certificate)
     }
 
     /// What the held analyses keep.
@@ -210,9 +216,14 @@ impl Footprint {
 
     /// Verification at rank r (and the bounds).
     pub fn verify(&self, r: usize) -> Req {
-        self.point(r)
-            .and(self.data(r))
-            .or(self.factor_req(CERTIFICATE, 1))
+        let factor = self.factor_req(CERTIFICATE, 1);
+        let cert = if self.holds_certificate {
+            factor
+        } else {
+            // The analysis (its own peak, then what it keeps) in the same scope as the factor.
+            self.peaks[CERTIFICATE].or(self.kept[CERTIFICATE].and(factor))
+        };
+        self.point(r).and(self.data(r)).or(cert)
     }
 
     /// Escape from rank r to r + 1.

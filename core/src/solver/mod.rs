@@ -79,6 +79,7 @@ fn solve_connected_into(
     let mut write = |rot: &[f64], trans: &[f64]| write_poses(d, n, rot, trans, map, poses);
     let mut phases = Phases {
         arena,
+        d,
         n,
         edges: p.edges,
         trans: p.trans,

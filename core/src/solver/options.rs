@@ -58,6 +58,11 @@ pub struct Options {
     /// Off in [`Options::firmware`]: the factor then holds only L and D (A is filled into L's own
     /// storage), and the a priori floor is used.
     pub residual_copy: bool,
+    /// Hold the certificate matrix's symbolic analysis for the whole solve (true), or redo it
+    /// (ordering included, deterministic) inside every verification's scope, so that it is not
+    /// held while the trust region runs: less memory at the optimize phase's peak, one more
+    /// analysis per verification. Off in [`Options::firmware`].
+    pub hold_certificate_analysis: bool,
 }
 
 impl Default for Options {
@@ -79,6 +84,7 @@ impl Default for Options {
             seed: 0x5e5e_5e5e,
             memory_limit: usize::MAX,
             residual_copy: true,
+            hold_certificate_analysis: true,
         }
     }
 }
@@ -96,6 +102,7 @@ impl Options {
             r0: d + 1,
             preconditioner: Preconditioner::Jacobi,
             residual_copy: false,
+            hold_certificate_analysis: false,
             ..Options::default()
         }
     }

@@ -7,7 +7,7 @@ use super::setup::data_matrices;
 use super::{Preconditioner, SolveError};
 use crate::certificate::{min_eigenpair, test_shift, EigScratch, ShiftTest};
 use crate::graph::Edge;
-use crate::matrices::{objective, Analysis, Factor};
+use crate::matrices::{objective, Analysis, Factor, Kind};
 use crate::problem::{factor_preconditioner, Clock, SeSync, SolveEvent};
 use crate::rounding::round_solution;
 use crate::staircase::{escape_saddle, evaluate, usable_curvature, Escape, Levels, StairOptions};
@@ -20,7 +20,8 @@ use crate::workspace::Arena;
 pub(super) struct Phases<'s, 'a, 'g> {
     /// Free memory, for the phases' scopes.
     pub arena: &'s mut Arena<'a>,
-    /// Poses.
+    /// Dimension and poses.
+    pub d: usize,
     pub n: usize,
     /// The measurements.
     pub edges: &'g [Edge],
@@ -29,8 +30,8 @@ pub(super) struct Phases<'s, 'a, 'g> {
     pub trans: Analysis<'a>,
     /// Analysis of L(G~rho), when the Cholesky preconditioner holds one.
     pub rot: Option<Analysis<'a>>,
-    /// Analysis of the certificate matrix.
-    pub cert: Analysis<'a>,
+    /// Analysis of the certificate matrix, when it is held (else each verification makes one).
+    pub cert: Option<Analysis<'a>>,
     /// Lambda blocks at the last evaluated point (n d^2).
     pub lambda: &'s mut [f64],
     /// The Jacobi diagonal (n).
@@ -156,7 +157,7 @@ impl<'a, 'g> Phases<'_, 'a, 'g> {
         &mut self,
         f: impl FnOnce(&mut Certificate<'_, '_>) -> Result<T, SolveError>,
     ) -> Result<T, SolveError> {
-        let (n, keep_a) = (self.n, self.residual_copy);
+        let (d, n, edges, keep_a) = (self.d, self.n, self.edges, self.residual_copy);
         let t0 = self.clock.micros();
         let Phases {
             arena,
@@ -165,7 +166,15 @@ impl<'a, 'g> Phases<'_, 'a, 'g> {
             ..
         } = self;
         let out = in_scope!(arena, |s| {
-            let mut factor = cert.factor_with(1, n, keep_a, &mut s)?;
+            let here;
+            let analysis = match cert {
+                Some(a) => &*a,
+                None => {
+                    here = Analysis::new(Kind::Certificate, d, n, edges, &mut s)?;
+                    &here
+                }
+            };
+            let mut factor = analysis.factor_with(1, n, keep_a, &mut s)?;
             f(&mut Certificate {
                 factor: &mut factor,
                 lambda,

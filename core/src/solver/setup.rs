@@ -28,8 +28,10 @@ pub(super) struct Persistent<'a, 'g> {
     /// Analysis of L(G~rho), held for the Cholesky preconditioner (the chordal initialization
     /// analyses it in its own scope otherwise).
     pub rot: Option<Analysis<'a>>,
-    /// Analysis of the certificate matrix.
-    pub cert: Analysis<'a>,
+    /// Analysis of the certificate matrix, when it is held (else each verification makes one).
+    pub cert: Option<Analysis<'a>>,
+    /// Sizes of the certificate matrix and its factor.
+    pub cert_sizes: FactorSizes,
     /// The staircase point (r_top d n).
     pub y: &'a mut [f64],
     /// Lambda blocks (n d^2).
@@ -80,7 +82,22 @@ impl<'a, 'g> Persistent<'a, 'g> {
         } else {
             None
         };
-        let cert = analyse(Kind::Certificate, 2, arena)?;
+        let cert = if opts.hold_certificate_analysis {
+            Some(analyse(Kind::Certificate, 2, arena)?)
+        } else {
+            None
+        };
+        // Not held: measured once here in a scope, as the verifications will make it.
+        let cert_sizes = match &cert {
+            Some(c) => c.sizes(),
+            None => in_scope!(arena, |s| {
+                let start = s.in_use();
+                let c = Analysis::new(Kind::Certificate, d, n, edges, &mut s)?;
+                kept[2] = minus(s.in_use(), start);
+                peaks[2] = minus(s.high_water(), start);
+                Ok(c.sizes())
+            })?,
+        };
         // Not held (Jacobi or no preconditioner): the chordal initialization analyses L(G~rho) in
         // its own scope; measure that analysis once here so that the fit below is exact.
         let rot_sizes = match &rot {
@@ -93,7 +110,7 @@ impl<'a, 'g> Persistent<'a, 'g> {
                 Ok(r.sizes())
             })?,
         };
-        let sizes = [t.sizes(), rot_sizes, cert.sizes()];
+        let sizes = [t.sizes(), rot_sizes, cert_sizes];
         let fp = Footprint::new(d, n, opts, sizes, kept, peaks);
         // The limit covers the whole arena: what was in use before this solve counts too.
         let limit = opts.memory_limit.saturating_sub(in_use_before.bytes());
@@ -107,6 +124,7 @@ impl<'a, 'g> Persistent<'a, 'g> {
             trans: t,
             rot,
             cert,
+            cert_sizes,
             y: arena.f64s(r_top * d * n)?,
             lambda: arena.f64s(n * d * d)?,
             jacobi: arena.f64s(n)?,
@@ -117,7 +135,7 @@ impl<'a, 'g> Persistent<'a, 'g> {
 
     /// Sizes of the three factors (translational, rotational, certificate).
     pub fn factor_sizes(&self) -> [FactorSizes; 3] {
-        [self.trans.sizes(), self.rot_sizes, self.cert.sizes()]
+        [self.trans.sizes(), self.rot_sizes, self.cert_sizes]
     }
 
     /// Y0 at rank r0: the chordal relaxation (through a rotational factor) lifted to rank r0, or a

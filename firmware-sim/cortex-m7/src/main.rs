@@ -46,12 +46,12 @@ const GRAPHS: [(&str, &[u8]); 2] = [
 ];
 
 /// Vertex and edge capacity of the graph buffers (the larger graph's).
-const MAX_N: usize = 361;
-const MAX_M: usize = 388;
+const MAX_N: usize = 529;
+const MAX_M: usize = 589;
 
 /// Arena words (8 bytes): the largest plan of the embedded graphs with the image's options, its
 /// planning scratch included (`firmware-sim/tests/cortex_m7.rs` checks this is exactly the plan).
-pub const ARENA_WORDS: usize = 50_179;
+pub const ARENA_WORDS: usize = 44_731;
 
 /// The options the image solves with: the firmware defaults, staircase at r0 = d + 1 only.
 fn options(d: usize) -> Options {
