@@ -163,7 +163,11 @@ fn polish_round(
     tight.precon_grad_tol = 0.0;
     tight.rel_decrease_tol = 1e-14; // stop once progress is at roundoff level
     tight.step_tol = 0.0;
-    tight.max_iterations = 10;
+    // A round runs until it meets its own tolerance (or progress is at roundoff level), within the
+    // global limits: near a saddle of small negative curvature (where the staircase's trust region
+    // stops on relative decrease) the descent takes tens of iterations, and a round cut short
+    // leaves F(Y) above the SDP optimum and the bound loose by (-lambda_min(S)) d n.
+    tight.max_iterations = opts.rtr.max_iterations;
     let before = counters.rtr_iterations;
     phases.optimize(y, shape, &tight, counters)?;
     Ok(counters.rtr_iterations != before)
