@@ -9,7 +9,7 @@
 use crate::error::{Buffer, GraphError};
 use crate::graph::{connected_components, extract_component, Edge, Graph};
 use crate::matrices::{kind_dim, pattern_bound, pattern_req, Analysis, FactorSizes, Kind};
-use crate::solver::{Footprint, Options, Phase, Report, SolveError, Status};
+use crate::solver::{Footprint, Options, Phase, Report, SolveError};
 use crate::sparse::SymbolicCholesky;
 use crate::workspace::{Arena, OutOfMemory, Req};
 
@@ -66,7 +66,7 @@ impl Plan {
     /// for the rank it ended at (`None` for a disconnected graph, whose components each have one).
     pub fn expected_high_water(&self, report: &Report) -> Option<Req> {
         (self.components == 1).then(|| {
-            let escaped = report.status == Status::EigenSolverFailed;
+            let escaped = report.final_escape;
             self.bookkeeping
                 .and(self.footprint.peak(report.max_rank, report.rank, escaped))
         })

@@ -118,7 +118,8 @@ pub trait Levels {
     fn out_of_time(&mut self) -> bool;
 }
 
-fn budget_left<L: Levels>(levels: &mut L, c: &Counters, l: &WorkLimits) -> bool {
+/// Whether the work limits and the wall-time budget leave room for more.
+pub fn budget_left<L: Levels>(levels: &mut L, c: &Counters, l: &WorkLimits) -> bool {
     c.rtr_iterations < l.rtr_iterations
         && c.hvps < l.hvps
         && c.cg_iterations < l.cg_iterations

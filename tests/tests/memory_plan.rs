@@ -74,7 +74,7 @@ fn high_water_is_the_plans_peak_for_the_rank_reached() {
                         "{case}"
                     );
                     // A staircase that ends at r_max peaks at the plan's total.
-                    if rep.rank == r_max && rep.status != Status::EigenSolverFailed {
+                    if rep.rank == r_max && !rep.final_escape {
                         assert_eq!(hw, plan.total, "{case}");
                     }
                 }

@@ -148,7 +148,7 @@ fn disconnected_graph_solves_each_component() {
     // (parent, label, local numbering, members: 4 n indices), each to its own plan's peak.
     let peak = |s: &sesync_std::solve::HostSolution| {
         let fp = s.plan.footprint;
-        let esc = s.report.status == Status::EigenSolverFailed;
+        let esc = s.report.final_escape;
         fp.peak(s.report.max_rank, s.report.rank, esc)
     };
     let want = sesync_core::Req::idx(4 * n).and(peak(&sa).or(peak(&sb)));

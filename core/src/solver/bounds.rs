@@ -19,6 +19,9 @@ pub(super) struct Bound {
     pub proven_eta: f64,
     pub floor: f64,
     pub rigorous_lower_bound: f64,
+    /// S + target I failed to factor (target: the shift the gap tolerance needs): the bound is
+    /// limited by lambda_min(S) < -target at this point, not by the floor.
+    pub shift_limited: bool,
 }
 
 impl Bound {
@@ -27,6 +30,7 @@ impl Bound {
         proven_eta: f64::INFINITY,
         floor: 0.0,
         rigorous_lower_bound: f64::NEG_INFINITY,
+        shift_limited: false,
     };
 }
 
@@ -37,6 +41,8 @@ struct ShiftSearch<'e> {
     edges: &'e [Edge],
     /// The shift of the factorization now held by the certificate factor, if it succeeded.
     last: Option<f64>,
+    /// Whether a shift test at the target failed.
+    target_failed: bool,
 }
 
 impl ShiftSearch<'_> {
@@ -68,6 +74,7 @@ impl ShiftSearch<'_> {
                 if self.test(target, cert)? {
                     best = Some(target);
                 } else {
+                    self.target_failed = true;
                     let mut lo = target; // failed
                     for _ in 0..6 {
                         let mid = libm::sqrt(lo * hi);
@@ -134,6 +141,7 @@ pub(super) fn best_bound(
         n,
         edges,
         last: None,
+        target_failed: false,
     };
     let best = if verified {
         // Aim at 80% of the room so that a small a priori floor fits beside the shift. When the
@@ -201,5 +209,6 @@ pub(super) fn best_bound(
         proven_eta: bound.0,
         floor: bound.1,
         rigorous_lower_bound: sdp_value - bound.2 * dn,
+        shift_limited: search.target_failed,
     })
 }

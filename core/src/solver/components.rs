@@ -196,6 +196,7 @@ fn combine(a: Report, b: Report) -> Report {
         rank: a.rank.max(b.rank),
         max_rank: a.max_rank.min(b.max_rank),
         solution_rank: a.solution_rank.max(b.solution_rank),
+        final_escape: a.final_escape || b.final_escape,
         counters,
         factors: a.factors,
         timings,

@@ -102,15 +102,16 @@ fn solve_connected_into(
     stair_opts.r_max = p.r_top;
     let stair = riemannian_staircase(&mut phases, n, d, opts.r0, p.y, &stair_opts, &mut counters)?;
     // Verify, round, translations (polished while the bound is loose and budget remains).
-    let shape = Shape { r: stair.r, d, n };
+    let mut shape = Shape { r: stair.r, d, n };
     let verified = stair.end == StairEnd::Verified;
     let mut round_us = 0;
     let mut est = verify_and_round(
         &mut phases,
         p.y,
-        shape,
+        &mut shape,
         verified,
         opts,
+        &stair_opts,
         init.amplification,
         &mut counters,
         &mut round_us,

@@ -86,6 +86,9 @@ pub struct Report {
     pub max_rank: usize,
     /// Numerical rank of the final Y (singular values above 1e-6 of the largest).
     pub solution_rank: usize,
+    /// Whether a saddle escape was attempted from the final rank (the eigen-solver failed, or
+    /// after verification no usable direction was found): its memory is part of the high-water.
+    pub final_escape: bool,
     /// Work done.
     pub counters: Counters,
     /// Factor sizes (translational, rotational, certificate).
@@ -133,6 +136,7 @@ impl Report {
         rank: 0,
         max_rank: 0,
         solution_rank: 0,
+        final_escape: false,
         counters: Counters {
             staircase_levels: 0,
             rtr_iterations: 0,

@@ -1,11 +1,12 @@
 //! After the staircase: verify (the bound), round (Algorithm 2), recover the translations (20), and
-//! polish with tighter trust-region rounds while the bound is loose and budget remains.
+//! polish with tighter trust-region rounds while the bound is loose and budget remains; when the
+//! bound stays loose at a stationary point, escape the saddle that limits it (one rank up).
 
 use super::bounds::{best_bound, Bound};
 use super::phases::Phases;
 use super::{Options, Report, SolveError, Status, Timings};
 use crate::matrices::FactorSizes;
-use crate::staircase::{Levels, StairEnd, StairResult};
+use crate::staircase::{budget_left, Escape, Levels, StairEnd, StairOptions, StairResult};
 use crate::stiefel::Shape;
 use crate::trust_region::Counters;
 
@@ -26,6 +27,10 @@ pub(super) struct Estimate {
     pub solution_rank: usize,
     /// Polishing rounds run.
     pub polish: usize,
+    /// Rank of the final point Y.
+    pub rank: usize,
+    /// Whether a saddle escape was attempted from the final rank (and failed).
+    pub final_escape: bool,
 }
 
 impl Estimate {
@@ -62,9 +67,10 @@ impl Estimate {
             polish_rounds: self.polish,
             gap,
             relative_gap: gap / libm::fabs(self.cost).max(1e-300),
-            rank: stair.r,
+            rank: self.rank,
             max_rank,
             solution_rank: self.solution_rank,
+            final_escape: self.final_escape || stair.end == StairEnd::EigenSolver,
             counters,
             factors,
             timings,
@@ -75,13 +81,20 @@ impl Estimate {
 /// Verify, round and recover translations at the staircase's final point `y` (rank `shape.r`),
 /// polishing while that sharpens the bound. `verified`: the staircase proved its certificate.
 /// The phases keep the best rounded estimate seen (this point's and earlier levels').
+///
+/// The staircase stops once lambda_min(S) >= -eta_c is proven, but the gap tolerance needs a far
+/// smaller shift. When polishing leaves the bound loose and the floor is not what limits it, Y is
+/// a saddle of small negative curvature (in (-eta_c, -eta_needed)): it is escaped to rank r + 1
+/// (up to `stair.r_max`) as the staircase would, and verification starts again there; `shape`
+/// is then the new rank. A bound proven at an earlier point stays true and is kept if better.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn verify_and_round(
     phases: &mut Phases<'_, '_, '_>,
     y: &mut [f64],
-    shape: Shape,
+    shape: &mut Shape,
     verified: bool,
     opts: &Options,
+    stair: &StairOptions,
     amplification: f64,
     counters: &mut Counters,
     round_us: &mut u64,
@@ -91,10 +104,15 @@ pub(super) fn verify_and_round(
     let edges = phases.dm.edges;
     let mut polish = 0usize;
     let mut last_eta = f64::INFINITY;
+    // The staircase proved eta_c at its final point; not at a point this function lifted to.
+    let mut fresh = true;
+    // The best bound proven so far, with the F(Y) and rank of its point.
+    let mut kept: Option<(Bound, f64, usize)> = None;
     loop {
-        let sdp_value = phases.evaluate(y, shape, counters)?;
+        let shape_now = *shape;
+        let sdp_value = phases.evaluate(y, shape_now, counters)?;
         let t0 = phases.clock.micros();
-        let (solution_rank, _) = phases.round(y, shape)?;
+        let (solution_rank, _) = phases.round(y, shape_now)?;
         let cost = phases.best;
         *round_us += phases.clock.micros().saturating_sub(t0);
         let allowed = opts.allowed_gap(cost);
@@ -108,7 +126,7 @@ pub(super) fn verify_and_round(
                 cost,
                 opts,
                 verified,
-                polish == 0,
+                fresh && polish == 0,
                 allowed,
                 amplification,
             )
@@ -121,8 +139,15 @@ pub(super) fn verify_and_round(
             bound,
             solution_rank,
             polish,
+            rank: shape_now.r,
+            final_escape: false,
         };
-        let closed = cost - bound.lower_bound <= allowed;
+        if let Some((b, v, sr)) = kept {
+            if b.lower_bound > estimate.bound.lower_bound {
+                (estimate.bound, estimate.sdp_value, estimate.solution_rank) = (b, v, sr);
+            }
+        }
+        let closed = cost - estimate.bound.lower_bound <= allowed;
         // Polishing does not help when the factorization's rounding floor alone exceeds the budget
         // (the bound is then limited by floating point, not by how stationary Y is) ...
         let floor_bound =
@@ -130,16 +155,68 @@ pub(super) fn verify_and_round(
         // ... and a round that did not halve the provable shift will not be helped by another.
         let stalled = bound.proven_eta > 0.5 * last_eta;
         last_eta = bound.proven_eta;
-        if !verified || closed || polish >= opts.polish_rounds || floor_bound || stalled {
-            return Ok(estimate);
-        }
-        polish += 1;
-        if !polish_round(phases, y, shape, opts, polish, sdp_value, counters)? {
+        if !(!verified || closed || polish >= opts.polish_rounds || floor_bound || stalled) {
+            polish += 1;
+            if polish_round(phases, y, shape_now, opts, polish, sdp_value, counters)? {
+                continue;
+            }
             // Nothing moved (budget or already stationary): the next round would repeat this one.
-            estimate.sdp_value = phases.evaluate(y, shape, counters)?;
+            let f = phases.evaluate(y, shape_now, counters)?;
+            if estimate.rank == shape_now.r && estimate.bound.lower_bound == bound.lower_bound {
+                estimate.sdp_value = f;
+            }
             estimate.polish = polish;
-            return Ok(estimate);
         }
+        // Still loose, not because of the floor, with lambda_min(S) below minus the shift the gap
+        // needs, at a point the polishing made stationary: a saddle. Lambda holds this point's
+        // blocks (evaluated last), as the escape needs.
+        if verified && !closed && !floor_bound && bound.shift_limited && shape_now.r < stair.r_max
+        {
+            kept = Some((estimate.bound, estimate.sdp_value, estimate.solution_rank));
+            if let Some(up) = lift(phases, y, shape_now, sdp_value, stair, counters)? {
+                *shape = up;
+                (fresh, polish, last_eta) = (false, 0, f64::INFINITY);
+                continue;
+            }
+            estimate.final_escape = true;
+        }
+        return Ok(estimate);
+    }
+}
+
+/// Escape the saddle at `y` (rank `shape.r`, F = `f0`) to rank r + 1 along the eigenvector of
+/// the most negative curvature of S and optimize there, within the budgets. Returns the new shape,
+/// or `None` (no usable direction, or no budget): `y` then still holds the point of rank r.
+fn lift(
+    phases: &mut Phases<'_, '_, '_>,
+    y: &mut [f64],
+    shape: Shape,
+    f0: f64,
+    stair: &StairOptions,
+    counters: &mut Counters,
+) -> Result<Option<Shape>, SolveError> {
+    let eig_budget = stair.eig_max_iterations.min(
+        stair
+            .limits
+            .eig_iterations
+            .saturating_sub(counters.eig_iterations),
+    );
+    if eig_budget == 0 || !budget_left(phases, counters, &stair.limits) {
+        return Ok(None);
+    }
+    match phases.escape(y, shape, f0, stair, eig_budget, counters)? {
+        Escape::Lifted { grad_norm, .. } => {
+            let up = Shape {
+                r: shape.r + 1,
+                ..shape
+            };
+            let mut rtr = stair.rtr;
+            rtr.grad_tol = rtr.grad_tol.min(0.1 * grad_norm);
+            counters.staircase_levels += 1;
+            phases.optimize(y, up, &rtr, counters)?;
+            Ok(Some(up))
+        }
+        Escape::Failed { .. } => Ok(None),
     }
 }
 
