@@ -170,8 +170,7 @@ pub(super) fn verify_and_round(
         // Still loose, not because of the floor, with lambda_min(S) below minus the shift the gap
         // needs, at a point the polishing made stationary: a saddle. Lambda holds this point's
         // blocks (evaluated last), as the escape needs.
-        if verified && !closed && !floor_bound && bound.shift_limited && shape_now.r < stair.r_max
-        {
+        if verified && !closed && !floor_bound && bound.shift_limited && shape_now.r < stair.r_max {
             kept = Some((estimate.bound, estimate.sdp_value, estimate.solution_rank));
             if let Some(up) = lift(phases, y, shape_now, sdp_value, stair, counters)? {
                 *shape = up;

@@ -1,0 +1,53 @@
+//! The proven lower bound is as tight as the gap tolerance at the SDP solution (issue #9, item 3).
+//!
+//! The staircase stops once lambda_min(S) >= -eta_c (1e-3) is proven, but the bound
+//! F(Y) - eta d n needs eta near 1e-7 on a cube of side 8. Two things left it loose:
+//! * seed 8 at 15 degrees: the trust region stops on relative decrease near a saddle
+//!   (lambda_min(S) about -8e-4), and polishing rounds were cut at 10 iterations, so F(Y) stayed
+//!   above the SDP optimum (the bound 0.045% below F(Y));
+//! * seed 3 at 20 degrees: a converged saddle of rank 7 with lambda_min(S) about -2.6e-4 (above
+//!   -eta_c, so the staircase stopped and never escaped; the bound 0.23% below F(Y)).
+//!
+//! Both relaxations are not exact (the rounding is worse than the bound by far), so the test is on
+//! the bound of p*_SDP: F(Y) - lower_bound within the gap tolerance of F(Y).
+//! The graphs go through g2o text as `sesync gen cube` writes them.
+
+use sesync_core::solver::{Options, Status};
+use sesync_std::gen::{write_cube_g2o, CubeParams};
+use sesync_std::solve::solve_graph;
+use sesync_std::{read_graph_from_bytes, ReadOptions};
+
+/// (kappa, seed): kappa for 15 and 20 degrees of rotation noise (langevin_angular_sd).
+const CASES: [(f64, u64); 2] = [(7.555964, 8), (4.374376, 3)];
+
+#[test]
+fn the_bound_on_the_relaxation_is_within_the_gap_tolerance() {
+    for (kappa, seed) in CASES {
+        let mut bytes = Vec::new();
+        write_cube_g2o(
+            &CubeParams {
+                kappa,
+                ..CubeParams::new(3, 8, seed)
+            },
+            &mut bytes,
+        )
+        .unwrap();
+        let loaded = read_graph_from_bytes(&bytes, &ReadOptions::default()).unwrap();
+        let opts = Options::default();
+        let r = solve_graph(&loaded.graph(), &opts).unwrap().report;
+        let case = format!("kappa {kappa} seed {seed}: {r:?}");
+        assert!(r.sdp_certified, "{case}");
+        assert!(
+            r.lower_bound <= r.sdp_value && r.lower_bound <= r.cost,
+            "{case}"
+        );
+        assert!(
+            r.sdp_value - r.lower_bound <= opts.gap_tol * r.sdp_value.abs(),
+            "{case}: F(Y) {} - bound {} = {:e} relative",
+            r.sdp_value,
+            r.lower_bound,
+            (r.sdp_value - r.lower_bound) / r.sdp_value
+        );
+        assert_eq!(r.status, Status::RelaxationNotExact, "{case}");
+    }
+}
