@@ -16,11 +16,15 @@ use std::process::Command;
 use std::rc::Rc;
 use std::time::Instant;
 
-use factrs::core::{BetweenResidual, GaussianNoise, Graph as FGraph, LevenMarquardt, PriorResidual};
+use factrs::core::{
+    BetweenResidual, GaussianNoise, Graph as FGraph, LevenMarquardt, PriorResidual,
+};
 use factrs::core::{Values, SE2, SE3, SO3};
-use factrs::linalg::{Vector3, Vector6};
+use factrs::linalg::{Const, ForwardProp, Numeric, Vector3, Vector6, VectorX};
 use factrs::optimizers::{LevenParams, OptError, OptObserver};
+use factrs::residuals::Residual2;
 use factrs::traits::Optimizer;
+use factrs::variables::MatrixLieGroup;
 use factrs::{assign_symbols, fac};
 use sesync_bench_table::{
     load_references, loglog_slope, median, parse_result, peak_rss_bytes, result_line, Reference,
@@ -42,6 +46,8 @@ const FACTRS_REPEAT_LIMIT_S: f64 = 20.0;
 struct Config {
     reps: usize,
     factrs: bool,
+    /// factrs with its own `BetweenResidual` instead of the chordal residual.
+    between: bool,
     growth: bool,
     datasets: bool,
     sides: Vec<usize>,
@@ -50,7 +56,7 @@ struct Config {
 
 fn usage() -> ! {
     eprintln!(
-        "usage: table [--quick] [--reps N] [--no-factrs] [--no-growth] [--no-datasets] \
+        "usage: table [--quick] [--reps N] [--no-factrs] [--factrs-between] [--no-growth] [--no-datasets] \
          [--sides 5,8,10] [FILTER...]\n\
          FILTER: run only the data sets whose file name contains one of them.\n\
          Environment: SESYNC_DATASETS (default <repo>/../shared/datasets), SESYNC_BENCH_REPS."
@@ -65,6 +71,7 @@ fn parse_config(args: &[String]) -> Config {
     let mut c = Config {
         reps: reps_env.unwrap_or(3),
         factrs: true,
+        between: false,
         growth: true,
         datasets: true,
         sides: SIDES.to_vec(),
@@ -94,6 +101,7 @@ fn parse_config(args: &[String]) -> Config {
                 }
             }
             "--no-factrs" => c.factrs = false,
+            "--factrs-between" => c.between = true,
             "--no-growth" => c.growth = false,
             "--no-datasets" => c.datasets = false,
             "-h" | "--help" => usage(),
@@ -136,7 +144,8 @@ fn child(args: &[String]) -> i32 {
     };
     let result = match kind.as_str() {
         "sesync" => child_sesync(Path::new(what), reps),
-        "factrs" => child_factrs(Path::new(what), reps),
+        "factrs" => child_factrs(Path::new(what), reps, Model::Chordal),
+        "factrs-between" => child_factrs(Path::new(what), reps, Model::Between),
         "cube" => match what.parse() {
             Ok(side) => child_cube(side, reps),
             Err(_) => Err(format!("bad cube side {what}")),
@@ -207,7 +216,8 @@ fn child_sesync(path: &Path, reps: usize) -> Result<Fields, String> {
         let t0 = Instant::now();
         let loaded = read_graph(path, &ReadOptions::default()).map_err(|e| e.to_string())?;
         let read_s = t0.elapsed().as_secs_f64();
-        let sol = solve_graph(&loaded.graph(), &Options::default()).map_err(|e| format!("{e:?}"))?;
+        let sol =
+            solve_graph(&loaded.graph(), &Options::default()).map_err(|e| format!("{e:?}"))?;
         times.push(phase_times(read_s, &sol));
         last = Some(sol);
     }
@@ -287,7 +297,13 @@ fn odometry_guess(d: usize, n: usize, edges: &[Edge]) -> Vec<Pose> {
                     let rt = mat_vec(d, &pv.r, &e.t);
                     let mut t = pv.t;
                     (0..d).for_each(|a| t[a] += rt[a]);
-                    (j, Pose { r: mat_mul(d, &pv.r, &e.r), t })
+                    (
+                        j,
+                        Pose {
+                            r: mat_mul(d, &pv.r, &e.r),
+                            t,
+                        },
+                    )
                 } else {
                     // x_i = x_j z_ij^-1: R_i = R_j R~^T, t_i = t_j - R_i t~
                     let r = mat_mul(d, &pv.r, &transpose(d, &e.r));
@@ -355,9 +371,21 @@ fn rotation_of_quaternion([x, y, z, w]: [f64; 4]) -> [f64; 9] {
     let n = (x * x + y * y + z * z + w * w).sqrt();
     let (x, y, z, w) = (x / n, y / n, z / n, w / n);
     let rows = [
-        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
-        [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
-        [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)],
+        [
+            1.0 - 2.0 * (y * y + z * z),
+            2.0 * (x * y - z * w),
+            2.0 * (x * z + y * w),
+        ],
+        [
+            2.0 * (x * y + z * w),
+            1.0 - 2.0 * (x * x + z * z),
+            2.0 * (y * z - x * w),
+        ],
+        [
+            2.0 * (x * z - y * w),
+            2.0 * (y * z + x * w),
+            1.0 - 2.0 * (x * x + y * y),
+        ],
     ];
     let mut r = [0.0; 9];
     for (row, vals) in rows.iter().enumerate() {
@@ -380,11 +408,124 @@ fn se3_of(p: &Pose) -> SE3 {
     )
 }
 
-/// The measurement graph as factrs factors: one `BetweenResidual` per edge, with the information
-/// of Problem 1's weights to second order (rotation 2 kappa, since ||R - I||_F^2 = 2 theta^2 + ...;
-/// translation tau; factrs orders the tangent rotation first), and a tight prior on pose 0 at its
-/// initial value to fix the gauge. Returns the graph and the initial values.
-fn factrs_problem(d: usize, edges: &[Edge], init: &[Pose]) -> (FGraph, Values) {
+/// Problem 1's term of one 3D edge as a factrs residual: sqrt(kappa) vec(R_j - R_i R~_ij) and
+/// sqrt(tau) (t_j - t_i - R_i t~_ij), so that LM's sum of squares is exactly SE-Sync's objective.
+#[derive(Clone, Debug)]
+struct Chordal3 {
+    /// R~_ij, column-major.
+    r: [f64; 9],
+    t: [f64; 3],
+    sqrt_kappa: f64,
+    sqrt_tau: f64,
+}
+
+/// The same for a 2D edge (4 rotational and 2 translational entries).
+#[derive(Clone, Debug)]
+struct Chordal2 {
+    r: [f64; 4],
+    t: [f64; 2],
+    sqrt_kappa: f64,
+    sqrt_tau: f64,
+}
+
+/// sqrt(kappa) vec(R_j - R_i R~) then sqrt(tau) (t_j - t_i - R_i t~), for d x d matrices given as
+/// entry functions (row, col).
+#[allow(clippy::too_many_arguments)]
+fn chordal_terms<T: Numeric>(
+    d: usize,
+    ri: impl Fn(usize, usize) -> T,
+    rj: impl Fn(usize, usize) -> T,
+    ti: impl Fn(usize) -> T,
+    tj: impl Fn(usize) -> T,
+    r: &[f64],
+    t: &[f64],
+    sqrt_kappa: f64,
+    sqrt_tau: f64,
+) -> VectorX<T> {
+    let mut out = Vec::with_capacity(d * d + d);
+    for col in 0..d {
+        for row in 0..d {
+            let mut s = T::from(0.0);
+            for k in 0..d {
+                s += ri(row, k) * T::from(r[col * d + k]);
+            }
+            out.push((rj(row, col) - s) * T::from(sqrt_kappa));
+        }
+    }
+    for row in 0..d {
+        let mut s = T::from(0.0);
+        for (k, &tk) in t.iter().enumerate().take(d) {
+            s += ri(row, k) * T::from(tk);
+        }
+        out.push((tj(row) - ti(row) - s) * T::from(sqrt_tau));
+    }
+    VectorX::from_vec(out)
+}
+
+#[factrs::mark]
+impl Residual2 for Chordal3 {
+    type Differ = ForwardProp<Const<12>>;
+    type V1 = SE3;
+    type V2 = SE3;
+    type DimIn = Const<12>;
+    type DimOut = Const<12>;
+
+    fn residual2<T: Numeric>(&self, v1: SE3<T>, v2: SE3<T>) -> VectorX<T> {
+        let (ri, rj) = (v1.rot().to_matrix(), v2.rot().to_matrix());
+        let (ti, tj) = (v1.xyz(), v2.xyz());
+        chordal_terms(
+            3,
+            |a, b| ri[(a, b)],
+            |a, b| rj[(a, b)],
+            |a| ti[a],
+            |a| tj[a],
+            &self.r,
+            &self.t,
+            self.sqrt_kappa,
+            self.sqrt_tau,
+        )
+    }
+}
+
+#[factrs::mark]
+impl Residual2 for Chordal2 {
+    type Differ = ForwardProp<Const<6>>;
+    type V1 = SE2;
+    type V2 = SE2;
+    type DimIn = Const<6>;
+    type DimOut = Const<6>;
+
+    fn residual2<T: Numeric>(&self, v1: SE2<T>, v2: SE2<T>) -> VectorX<T> {
+        let (ri, rj) = (v1.rot().to_matrix(), v2.rot().to_matrix());
+        let (ti, tj) = (v1.xy(), v2.xy());
+        chordal_terms(
+            2,
+            |a, b| ri[(a, b)],
+            |a, b| rj[(a, b)],
+            |a| ti[a],
+            |a| tj[a],
+            &self.r,
+            &self.t,
+            self.sqrt_kappa,
+            self.sqrt_tau,
+        )
+    }
+}
+
+/// Which residual the factrs graph uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Model {
+    /// [`Chordal2`] / [`Chordal3`]: LM minimizes Problem 1 itself (the default).
+    Chordal,
+    /// factrs's `BetweenResidual` (geodesic error on SE(d)) with diagonal information: 2 kappa on
+    /// rotation (||R - I||_F^2 = 2 theta^2 + O(theta^4)), tau on translation; factrs orders the
+    /// tangent rotation first. Problem 1 to second order only.
+    Between,
+}
+
+/// The measurement graph as factrs factors (one per edge, see [`Model`]) and a tight prior on
+/// pose 0 at its initial value to fix the gauge. Returns the graph and the initial values.
+fn factrs_problem(d: usize, edges: &[Edge], init: &[Pose], model: Model) -> (FGraph, Values) {
     let mut graph = FGraph::new();
     let mut values = Values::new();
     let wmax = edges
@@ -408,15 +549,39 @@ fn factrs_problem(d: usize, edges: &[Edge], init: &[Pose]) -> (FGraph, Values) {
         graph.add_factor(fac![PriorResidual::new(se3_of(&init[0])), X(0), noise]);
     }
     for e in edges {
-        let z = Pose { r: e.r, t: e.t };
-        let (rk, tt) = (2.0 * e.kappa, e.tau);
-        if d == 2 {
-            let noise = GaussianNoise::<3>::from_vec_inf(Vector3::new(rk, tt, tt).as_view());
-            graph.add_factor(fac![BetweenResidual::new(se2_of(&z)), (X(e.i), X(e.j)), noise]);
-        } else {
-            let inf = Vector6::new(rk, rk, rk, tt, tt, tt);
-            let noise = GaussianNoise::<6>::from_vec_inf(inf.as_view());
-            graph.add_factor(fac![BetweenResidual::new(se3_of(&z)), (X(e.i), X(e.j)), noise]);
+        let (sk, st) = (e.kappa.sqrt(), e.tau.sqrt());
+        match (model, d) {
+            (Model::Chordal, 2) => {
+                let res = Chordal2 {
+                    r: [e.r[0], e.r[1], e.r[2], e.r[3]],
+                    t: [e.t[0], e.t[1]],
+                    sqrt_kappa: sk,
+                    sqrt_tau: st,
+                };
+                graph.add_factor(fac![res, (X(e.i), X(e.j))]);
+            }
+            (Model::Chordal, _) => {
+                let res = Chordal3 {
+                    r: e.r,
+                    t: e.t,
+                    sqrt_kappa: sk,
+                    sqrt_tau: st,
+                };
+                graph.add_factor(fac![res, (X(e.i), X(e.j))]);
+            }
+            (Model::Between, 2) => {
+                let z = se2_of(&Pose { r: e.r, t: e.t });
+                let inf = Vector3::new(2.0 * e.kappa, e.tau, e.tau);
+                let noise = GaussianNoise::<3>::from_vec_inf(inf.as_view());
+                graph.add_factor(fac![BetweenResidual::new(z), (X(e.i), X(e.j)), noise]);
+            }
+            (Model::Between, _) => {
+                let z = se3_of(&Pose { r: e.r, t: e.t });
+                let rk = 2.0 * e.kappa;
+                let inf = Vector6::new(rk, rk, rk, e.tau, e.tau, e.tau);
+                let noise = GaussianNoise::<6>::from_vec_inf(inf.as_view());
+                graph.add_factor(fac![BetweenResidual::new(z), (X(e.i), X(e.j)), noise]);
+            }
         }
     }
     (graph, values)
@@ -458,7 +623,7 @@ impl OptObserver for Last {
     }
 }
 
-fn child_factrs(path: &Path, reps: usize) -> Result<Fields, String> {
+fn child_factrs(path: &Path, reps: usize, model: Model) -> Result<Fields, String> {
     let loaded = read_graph(path, &ReadOptions::default()).map_err(|e| e.to_string())?;
     let g = loaded.graph();
     let (d, n, edges) = (g.d(), g.n(), g.edges());
@@ -476,7 +641,7 @@ fn child_factrs(path: &Path, reps: usize) -> Result<Fields, String> {
     let mut times = vec![];
     let mut outcome = None;
     for _ in 0..reps {
-        let (graph, values) = factrs_problem(d, edges, &init);
+        let (graph, values) = factrs_problem(d, edges, &init, model);
         let initial = values.clone();
         let mut opt = LevenMarquardt::new(LevenParams::default(), graph);
         let last = Last::default();
@@ -499,7 +664,10 @@ fn child_factrs(path: &Path, reps: usize) -> Result<Fields, String> {
     let (status, iters, values) = outcome.ok_or("no repetitions")?;
     let (rot, t) = arrays_of(d, n, &values)?;
     Ok(vec![
-        ("init", if from_vertices { "vertex" } else { "odometry" }.into()),
+        (
+            "init",
+            if from_vertices { "vertex" } else { "odometry" }.into(),
+        ),
         ("f_init", format!("{f_init:e}")),
         ("lm", format!("{:e}", median(&times))),
         ("runs", times.len().to_string()),
@@ -566,7 +734,9 @@ fn mb(bytes: f64) -> f64 {
 fn datasets_dir() -> PathBuf {
     std::env::var_os("SESYNC_DATASETS")
         .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/datasets"))
+        .unwrap_or_else(|| {
+            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/datasets")
+        })
 }
 
 struct DataRow {
@@ -597,6 +767,7 @@ fn run_datasets(cfg: &Config) {
     files.retain(|p| cfg.filters.is_empty() || cfg.filters.iter().any(|f| name_of(p).contains(f)));
     files.sort_by_key(|p| std::fs::metadata(p).map_or(0, |m| m.len()));
     let refs = load_references(&dir);
+    let dir = dir.canonicalize().unwrap_or(dir);
     println!("\nData sets: {} file(s) in {}", files.len(), dir.display());
     let mut rows = vec![];
     for path in &files {
@@ -606,7 +777,12 @@ fn run_datasets(cfg: &Config) {
         let sesync = run_child("sesync", &target, cfg.reps);
         let factrs = cfg.factrs.then(|| {
             eprintln!("[bench] {name}: factrs LM x{}", cfg.reps);
-            run_child("factrs", &target, cfg.reps)
+            let kind = if cfg.between {
+                "factrs-between"
+            } else {
+                "factrs"
+            };
+            run_child(kind, &target, cfg.reps)
         });
         let reference = refs.get(&name).cloned().unwrap_or_default();
         rows.push(DataRow {
@@ -616,10 +792,10 @@ fn run_datasets(cfg: &Config) {
             reference,
         });
     }
-    print_tables(&rows);
+    print_tables(&rows, cfg.between);
 }
 
-fn print_tables(rows: &[DataRow]) {
+fn print_tables(rows: &[DataRow], between: bool) {
     let w = rows.iter().map(|r| r.name.len()).max().unwrap_or(4).max(4);
     println!("\n## SE-Sync: size, time per phase (s), work, result");
     println!(
@@ -655,7 +831,16 @@ fn print_tables(rows: &[DataRow]) {
     println!("\n## SE-Sync against the reference (README): time excludes reading; memory in MB");
     println!(
         "{:<w$} {:>7} {:>7} {:>6} {:>6} | {:>7} {:>7} {:>7} {:>7} {:>7} | {:<7}",
-        "file", "ours s", "ref s", "ratio", "slow", "ws MB", "RSS MB", "ref MB", "RSS/ref", "ws/ref",
+        "file",
+        "ours s",
+        "ref s",
+        "ratio",
+        "slow",
+        "ws MB",
+        "RSS MB",
+        "ref MB",
+        "RSS/ref",
+        "ws/ref",
         "status"
     );
     let mut midpoint = false;
@@ -696,14 +881,29 @@ fn print_tables(rows: &[DataRow]) {
     if rows.iter().all(|r| r.factrs.is_none()) {
         return;
     }
+    let model = if between {
+        "factrs BetweenResidual, information diag(2 kappa, tau): Problem 1 to second order"
+    } else {
+        "chordal residual: LM minimizes Problem 1 itself"
+    };
     println!(
-        "\n## factrs LM (one thread, default LevenParams) from the file's initial guess, \
-         against SE-Sync; F = Problem 1"
+        "\n## factrs LM (one thread, default LevenParams, {model}) from the file's initial \
+         guess, against SE-Sync; F = Problem 1"
     );
     println!(
         "{:<w$} {:<8} {:>8} {:>8} {:>5} {:<14} {:>7} | {:>15} {:>15} {:>15} {:>9} {:>5}",
-        "file", "init", "LM s", "SE-Sync s", "iters", "LM status", "MB",
-        "F(init)", "F(LM)", "F*", "F(LM)/F*-1", "local"
+        "file",
+        "init",
+        "LM s",
+        "SE-Sync s",
+        "iters",
+        "LM status",
+        "MB",
+        "F(init)",
+        "F(LM)",
+        "F*",
+        "F(LM)/F*-1",
+        "local"
     );
     for r in rows {
         let Some(f) = &r.factrs else { continue };
@@ -725,10 +925,12 @@ fn print_tables(rows: &[DataRow]) {
         // minimum or an unfinished run.
         let local = if !excess.is_finite() {
             "-"
-        } else if excess > 1e-4 {
-            "YES"
-        } else {
+        } else if excess <= 1e-4 {
             "no"
+        } else if text(f, "lm_status") == "max_iterations" {
+            "unfin"
+        } else {
+            "YES"
         };
         println!(
             "{:<w$} {:<8} {:>8} {:>9} {:>5} {:<14} {:>7.1} | {:>15.8e} {:>15.8e} {:>15.8e} {:>9.1e} {:>5}",
@@ -749,7 +951,7 @@ fn print_tables(rows: &[DataRow]) {
     println!(
         "init: vertex = the file's VERTEX lines, odometry = measurements composed along a \
          spanning tree (no VERTEX lines); SE-Sync s excludes reading; local = F(LM) above F* \
-         by more than 1e-4 relative; MB = factrs child's peak RSS"
+         by more than 1e-4 relative after LM stopped on its own (unfin: at its iteration limit); MB = factrs child's peak RSS"
     );
 }
 
@@ -781,7 +983,11 @@ fn run_growth(cfg: &Config) {
                     mb(num(&s, "rss")),
                     text(&s, "iters"),
                     text(&s, "hvps"),
-                    if text(&s, "certified") == "true" { "yes" } else { "NO" },
+                    if text(&s, "certified") == "true" {
+                        "yes"
+                    } else {
+                        "NO"
+                    },
                 );
             }
             Err(e) => println!("{side:>5} failed: {e}"),

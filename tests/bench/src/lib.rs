@@ -30,7 +30,8 @@ pub fn parse_number_or_range(cell: &str) -> Option<(f64, bool)> {
     }
     // A range: split at a '-' that is neither the first character nor part of an exponent.
     let bytes = cell.as_bytes();
-    let split = (1..bytes.len()).find(|&k| bytes[k] == b'-' && !matches!(bytes[k - 1], b'e' | b'E'));
+    let split =
+        (1..bytes.len()).find(|&k| bytes[k] == b'-' && !matches!(bytes[k - 1], b'e' | b'E'));
     let k = split?;
     let lo = cell[..k].trim().parse::<f64>().ok()?;
     let hi = cell[k + 1..].trim().parse::<f64>().ok()?;
@@ -76,16 +77,25 @@ pub fn parse_readme_table(text: &str, out: &mut HashMap<String, Reference>) {
             }
             continue;
         };
-        if row.iter().all(|c| c.chars().all(|ch| ch == '-' || ch == ':')) {
+        if row
+            .iter()
+            .all(|c| c.chars().all(|ch| ch == '-' || ch == ':'))
+        {
             continue; // the separator row
         }
         let Some(name) = row.get(file) else { continue };
         let entry = out.entry(name.to_string()).or_default();
-        if let Some((t, mid)) = time.and_then(|k| row.get(k)).and_then(|c| parse_number_or_range(c)) {
+        if let Some((t, mid)) = time
+            .and_then(|k| row.get(k))
+            .and_then(|c| parse_number_or_range(c))
+        {
             entry.time_s = Some(t);
             entry.time_is_midpoint = mid;
         }
-        if let Some((r, _)) = rss.and_then(|k| row.get(k)).and_then(|c| parse_number_or_range(c)) {
+        if let Some((r, _)) = rss
+            .and_then(|k| row.get(k))
+            .and_then(|c| parse_number_or_range(c))
+        {
             entry.rss_mb = Some(r);
         }
     }
@@ -182,10 +192,7 @@ pub fn result_line(fields: &[(&str, String)]) -> String {
 
 /// Parse the last result line of a child's standard output.
 pub fn parse_result(stdout: &str) -> Option<HashMap<String, String>> {
-    let line = stdout
-        .lines()
-        .rev()
-        .find(|l| l.starts_with(RESULT_TAG))?;
+    let line = stdout.lines().rev().find(|l| l.starts_with(RESULT_TAG))?;
     Some(
         line.split_whitespace()
             .skip(1)
@@ -209,7 +216,8 @@ mod tests {
 
     #[test]
     fn readme_table() {
-        let text = "x\n| file | d | reference time (s) | reference peak RSS (MB) |\n|---|---|---|---|\n\
+        let text =
+            "x\n| file | d | reference time (s) | reference peak RSS (MB) |\n|---|---|---|---|\n\
                     | a.g2o | 3 | 0.46-0.74 | 86 |\n| b.g2o | 2 | - | - |\n";
         let mut m = HashMap::new();
         parse_readme_table(text, &mut m);
