@@ -48,6 +48,8 @@ struct Config {
     factrs: bool,
     /// factrs with its own `BetweenResidual` instead of the chordal residual.
     between: bool,
+    /// LM's iteration limit (factrs's default: 100).
+    lm_iters: usize,
     growth: bool,
     datasets: bool,
     sides: Vec<usize>,
@@ -56,7 +58,7 @@ struct Config {
 
 fn usage() -> ! {
     eprintln!(
-        "usage: table [--quick] [--reps N] [--no-factrs] [--factrs-between] [--no-growth] [--no-datasets] \
+        "usage: table [--quick] [--reps N] [--no-factrs] [--factrs-between] [--lm-iters N] [--no-growth] [--no-datasets] \
          [--sides 5,8,10] [FILTER...]\n\
          FILTER: run only the data sets whose file name contains one of them.\n\
          Environment: SESYNC_DATASETS (default <repo>/../shared/datasets), SESYNC_BENCH_REPS."
@@ -72,6 +74,7 @@ fn parse_config(args: &[String]) -> Config {
         reps: reps_env.unwrap_or(3),
         factrs: true,
         between: false,
+        lm_iters: LevenParams::default().base.max_iterations,
         growth: true,
         datasets: true,
         sides: SIDES.to_vec(),
@@ -102,6 +105,10 @@ fn parse_config(args: &[String]) -> Config {
             }
             "--no-factrs" => c.factrs = false,
             "--factrs-between" => c.between = true,
+            "--lm-iters" => match it.next().and_then(|s| s.parse().ok()) {
+                Some(k) if k >= 1 => c.lm_iters = k,
+                _ => usage(),
+            },
             "--no-growth" => c.growth = false,
             "--no-datasets" => c.datasets = false,
             "-h" | "--help" => usage(),
@@ -144,8 +151,15 @@ fn child(args: &[String]) -> i32 {
     };
     let result = match kind.as_str() {
         "sesync" => child_sesync(Path::new(what), reps),
-        "factrs" => child_factrs(Path::new(what), reps, Model::Chordal),
-        "factrs-between" => child_factrs(Path::new(what), reps, Model::Between),
+        "factrs" | "factrs-between" => {
+            let model = if kind == "factrs" {
+                Model::Chordal
+            } else {
+                Model::Between
+            };
+            let iters = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(100);
+            child_factrs(Path::new(what), reps, model, iters)
+        }
         "cube" => match what.parse() {
             Ok(side) => child_cube(side, reps),
             Err(_) => Err(format!("bad cube side {what}")),
@@ -623,7 +637,12 @@ impl OptObserver for Last {
     }
 }
 
-fn child_factrs(path: &Path, reps: usize, model: Model) -> Result<Fields, String> {
+fn child_factrs(
+    path: &Path,
+    reps: usize,
+    model: Model,
+    max_iterations: usize,
+) -> Result<Fields, String> {
     let loaded = read_graph(path, &ReadOptions::default()).map_err(|e| e.to_string())?;
     let g = loaded.graph();
     let (d, n, edges) = (g.d(), g.n(), g.edges());
@@ -643,7 +662,9 @@ fn child_factrs(path: &Path, reps: usize, model: Model) -> Result<Fields, String
     for _ in 0..reps {
         let (graph, values) = factrs_problem(d, edges, &init, model);
         let initial = values.clone();
-        let mut opt = LevenMarquardt::new(LevenParams::default(), graph);
+        let mut params = LevenParams::default();
+        params.base.max_iterations = max_iterations;
+        let mut opt = LevenMarquardt::new(params, graph);
         let last = Last::default();
         opt.observers_mut().add(last.clone());
         let t0 = Instant::now();
@@ -682,10 +703,11 @@ fn child_factrs(path: &Path, reps: usize, model: Model) -> Result<Fields, String
 
 type Row = HashMap<String, String>;
 
-fn run_child(kind: &str, target: &str, reps: usize) -> Result<Row, String> {
+fn run_child(kind: &str, target: &str, reps: usize, extra: &[String]) -> Result<Row, String> {
     let exe = std::env::current_exe().map_err(|e| e.to_string())?;
     let out = Command::new(exe)
         .args(["--child", kind, target, &reps.to_string()])
+        .args(extra)
         .output()
         .map_err(|e| e.to_string())?;
     let stdout = String::from_utf8_lossy(&out.stdout);
@@ -774,7 +796,7 @@ fn run_datasets(cfg: &Config) {
         let name = name_of(path);
         let target = path.to_string_lossy().to_string();
         eprintln!("[bench] {name}: SE-Sync x{}", cfg.reps);
-        let sesync = run_child("sesync", &target, cfg.reps);
+        let sesync = run_child("sesync", &target, cfg.reps, &[]);
         let factrs = cfg.factrs.then(|| {
             eprintln!("[bench] {name}: factrs LM x{}", cfg.reps);
             let kind = if cfg.between {
@@ -782,7 +804,7 @@ fn run_datasets(cfg: &Config) {
             } else {
                 "factrs"
             };
-            run_child(kind, &target, cfg.reps)
+            run_child(kind, &target, cfg.reps, &[cfg.lm_iters.to_string()])
         });
         let reference = refs.get(&name).cloned().unwrap_or_default();
         rows.push(DataRow {
@@ -792,10 +814,10 @@ fn run_datasets(cfg: &Config) {
             reference,
         });
     }
-    print_tables(&rows, cfg.between);
+    print_tables(&rows, cfg);
 }
 
-fn print_tables(rows: &[DataRow], between: bool) {
+fn print_tables(rows: &[DataRow], cfg: &Config) {
     let w = rows.iter().map(|r| r.name.len()).max().unwrap_or(4).max(4);
     println!("\n## SE-Sync: size, time per phase (s), work, result");
     println!(
@@ -881,14 +903,15 @@ fn print_tables(rows: &[DataRow], between: bool) {
     if rows.iter().all(|r| r.factrs.is_none()) {
         return;
     }
-    let model = if between {
+    let model = if cfg.between {
         "factrs BetweenResidual, information diag(2 kappa, tau): Problem 1 to second order"
     } else {
         "chordal residual: LM minimizes Problem 1 itself"
     };
     println!(
-        "\n## factrs LM (one thread, default LevenParams, {model}) from the file's initial \
-         guess, against SE-Sync; F = Problem 1"
+        "\n## factrs LM (one thread, LevenParams default but at most {} iterations, {model}) from the file's initial \
+         guess, against SE-Sync; F = Problem 1",
+        cfg.lm_iters
     );
     println!(
         "{:<w$} {:<8} {:>8} {:>8} {:>5} {:<14} {:>7} | {:>15} {:>15} {:>15} {:>9} {:>5}",
@@ -961,20 +984,21 @@ fn run_growth(cfg: &Config) {
          plan + solve"
     );
     println!(
-        "{:>5} {:>6} {:>6} {:>8} {:>11} {:>7} {:>5} {:>6} {:>5}",
+        "{:>5} {:>6} {:>6} {:>8} {:>11} {:>7} {:>5} {:>6} {:>5}  status",
         "side", "poses", "edges", "time s", "ws bytes", "RSS MB", "iters", "HVPs", "cert"
     );
     let mut time_pts = vec![];
     let mut byte_pts = vec![];
     for &side in &cfg.sides {
         eprintln!("[bench] cube side {side}: SE-Sync x{}", cfg.reps);
-        match run_child("cube", &side.to_string(), cfg.reps) {
+        match run_child("cube", &side.to_string(), cfg.reps, &[]) {
             Ok(s) => {
                 let n = num(&s, "poses");
-                time_pts.push((n, num(&s, "total")));
-                byte_pts.push((n, num(&s, "ws")));
+                let certified = text(&s, "certified") == "true";
+                time_pts.push((n, num(&s, "total"), certified));
+                byte_pts.push((n, num(&s, "ws"), certified));
                 println!(
-                    "{:>5} {:>6} {:>6} {:>8} {:>11} {:>7.1} {:>5} {:>6} {:>5}",
+                    "{:>5} {:>6} {:>6} {:>8} {:>11} {:>7.1} {:>5} {:>6} {:>5}  {}",
                     side,
                     text(&s, "poses"),
                     text(&s, "edges"),
@@ -983,19 +1007,30 @@ fn run_growth(cfg: &Config) {
                     mb(num(&s, "rss")),
                     text(&s, "iters"),
                     text(&s, "hvps"),
-                    if text(&s, "certified") == "true" {
-                        "yes"
-                    } else {
-                        "NO"
-                    },
+                    if certified { "yes" } else { "NO" },
+                    text(&s, "status"),
                 );
             }
             Err(e) => println!("{side:>5} failed: {e}"),
         }
     }
+    let fit = |pts: &[(f64, f64, bool)], only_certified: bool| {
+        let xy: Vec<(f64, f64)> = pts
+            .iter()
+            .filter(|p| p.2 || !only_certified)
+            .map(|p| (p.0, p.1))
+            .collect();
+        (loglog_slope(&xy), xy.len())
+    };
+    let ((te, tn), (be, _)) = (fit(&time_pts, false), fit(&byte_pts, false));
     println!(
-        "fitted exponents (least squares on log-log): time ~ n^{:.2}, workspace bytes ~ n^{:.2}",
-        loglog_slope(&time_pts),
-        loglog_slope(&byte_pts)
+        "fitted exponents (least squares on log-log, {tn} sizes): time ~ n^{te:.2}, \
+         workspace bytes ~ n^{be:.2}"
     );
+    if time_pts.iter().any(|p| !p.2) {
+        let ((te, tn), (be, _)) = (fit(&time_pts, true), fit(&byte_pts, true));
+        println!(
+            "  over the {tn} certified sizes only: time ~ n^{te:.2}, workspace bytes ~ n^{be:.2}"
+        );
+    }
 }
