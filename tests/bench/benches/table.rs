@@ -29,6 +29,7 @@ use factrs::{assign_symbols, fac};
 use sesync_bench_table::{
     load_references, loglog_slope, median, parse_result, peak_rss_bytes, result_line, Reference,
 };
+use sesync_core::g2o::{quaternion_to_rotation, rotation_to_quaternion};
 use sesync_core::matrices::objective;
 use sesync_core::solver::Options;
 use sesync_core::{Edge, Graph, Pose};
@@ -339,83 +340,12 @@ fn odometry_guess(d: usize, n: usize, edges: &[Edge]) -> Vec<Pose> {
         .collect()
 }
 
-/// Unit quaternion (x, y, z, w) of a column-major 3x3 rotation (Shepperd's method).
-fn quaternion(r: &[f64]) -> [f64; 4] {
-    let m = |row: usize, col: usize| r[col * 3 + row];
-    let tr = m(0, 0) + m(1, 1) + m(2, 2);
-    let q = if tr > 0.0 {
-        let s = 2.0 * (tr + 1.0).sqrt();
-        [
-            (m(2, 1) - m(1, 2)) / s,
-            (m(0, 2) - m(2, 0)) / s,
-            (m(1, 0) - m(0, 1)) / s,
-            0.25 * s,
-        ]
-    } else if m(0, 0) > m(1, 1) && m(0, 0) > m(2, 2) {
-        let s = 2.0 * (1.0 + m(0, 0) - m(1, 1) - m(2, 2)).sqrt();
-        [
-            0.25 * s,
-            (m(0, 1) + m(1, 0)) / s,
-            (m(0, 2) + m(2, 0)) / s,
-            (m(2, 1) - m(1, 2)) / s,
-        ]
-    } else if m(1, 1) > m(2, 2) {
-        let s = 2.0 * (1.0 + m(1, 1) - m(0, 0) - m(2, 2)).sqrt();
-        [
-            (m(0, 1) + m(1, 0)) / s,
-            0.25 * s,
-            (m(1, 2) + m(2, 1)) / s,
-            (m(0, 2) - m(2, 0)) / s,
-        ]
-    } else {
-        let s = 2.0 * (1.0 + m(2, 2) - m(0, 0) - m(1, 1)).sqrt();
-        [
-            (m(0, 2) + m(2, 0)) / s,
-            (m(1, 2) + m(2, 1)) / s,
-            0.25 * s,
-            (m(1, 0) - m(0, 1)) / s,
-        ]
-    };
-    let norm = q.iter().map(|x| x * x).sum::<f64>().sqrt();
-    q.map(|x| x / norm)
-}
-
-/// Column-major rotation of a unit quaternion (x, y, z, w).
-fn rotation_of_quaternion([x, y, z, w]: [f64; 4]) -> [f64; 9] {
-    let n = (x * x + y * y + z * z + w * w).sqrt();
-    let (x, y, z, w) = (x / n, y / n, z / n, w / n);
-    let rows = [
-        [
-            1.0 - 2.0 * (y * y + z * z),
-            2.0 * (x * y - z * w),
-            2.0 * (x * z + y * w),
-        ],
-        [
-            2.0 * (x * y + z * w),
-            1.0 - 2.0 * (x * x + z * z),
-            2.0 * (y * z - x * w),
-        ],
-        [
-            2.0 * (x * z - y * w),
-            2.0 * (y * z + x * w),
-            1.0 - 2.0 * (x * x + y * y),
-        ],
-    ];
-    let mut r = [0.0; 9];
-    for (row, vals) in rows.iter().enumerate() {
-        for (col, v) in vals.iter().enumerate() {
-            r[col * 3 + row] = *v;
-        }
-    }
-    r
-}
-
 fn se2_of(p: &Pose) -> SE2 {
     SE2::new(p.r[1].atan2(p.r[0]), p.t[0], p.t[1])
 }
 
 fn se3_of(p: &Pose) -> SE3 {
-    let [x, y, z, w] = quaternion(&p.r);
+    let [x, y, z, w] = rotation_to_quaternion(&p.r);
     SE3::from_rot_trans(
         SO3::from_xyzw(x, y, z, w),
         Vector3::new(p.t[0], p.t[1], p.t[2]),
@@ -616,7 +546,8 @@ fn arrays_of(d: usize, n: usize, values: &Values) -> Result<(Vec<f64>, Vec<f64>)
             let q = p.rot();
             let xyz = p.xyz();
             (
-                rotation_of_quaternion([q.x(), q.y(), q.z(), q.w()]),
+                quaternion_to_rotation([q.x(), q.y(), q.z(), q.w()])
+                    .ok_or("non-finite SE3 rotation")?,
                 [xyz[0], xyz[1], xyz[2]],
             )
         };
