@@ -94,9 +94,10 @@ impl<'a> Analysis<'a> {
         } else {
             NumericCholesky::new(&symbolic, arena)?
         };
-        // At least two vectors (and two index vectors): the rounding bound needs them.
+        // At least two vectors: the rounding bounds need them (and two index vectors, with the
+        // copy of A, for the a posteriori residual).
         let work = arena.f64s(Factor::work_len(dim, max_rhs, n))?;
-        let iwork = arena.idx(2 * dim)?;
+        let iwork = arena.idx(Factor::iwork_len(dim, keep_a))?;
         Ok(Factor {
             symbolic,
             numeric,
@@ -125,7 +126,7 @@ pub struct Factor<'a> {
     pub numeric: NumericCholesky<'a>,
     /// Solve scratch for up to `max_rhs` right-hand sides.
     work: &'a mut [f64],
-    /// Index scratch of the residual bound (2 dim).
+    /// Index scratch of the a posteriori residual (2 dim, or empty without the copy of A).
     iwork: &'a mut [u32],
     max_rhs: usize,
 }
@@ -163,7 +164,17 @@ impl<'a> Factor<'a> {
         let dim = sym.n();
         NumericCholesky::req_of(dim, sym.nnz_a(), sym.nnz_l(), keep_a)
             .and(Req::f64s(Self::work_len(dim, max_rhs, n)))
-            .and(Req::idx(2 * dim))
+            .and(Req::idx(Self::iwork_len(dim, keep_a)))
+    }
+
+    /// Index scratch of a factor of order `dim`: the a posteriori residual's two vectors, when
+    /// the factor keeps the copy of A it needs, else none.
+    pub fn iwork_len(dim: usize, keep_a: bool) -> usize {
+        if keep_a {
+            2 * dim
+        } else {
+            0
+        }
     }
 
     /// f64 solve scratch of a factor of order `dim` for `max_rhs` right-hand sides.
@@ -246,7 +257,7 @@ impl<'a> Factor<'a> {
         // A posteriori: the actual residual C - L D L^T, computed in double-double arithmetic
         // (exact up to 8 u^2 |L||D||L^T|). Usually far below the a priori bound.
         let (xl, rest) = self.work.split_at_mut(n);
-        let (seen, list) = self.iwork.split_at_mut(n);
+        let (seen, list) = self.iwork.split_at_mut(self.iwork.len() / 2);
         let mut a_posteriori = [f64::INFINITY; 2];
         let needed = worse(a_priori[0], a_priori[1]) > enough;
         if needed

@@ -134,7 +134,7 @@ impl Footprint {
         let keep_a = k == CERTIFICATE && self.residual_copy;
         NumericCholesky::req_of(f.dim, f.nnz_a, f.nnz_l, keep_a)
             .and(Req::f64s(Factor::work_len(f.dim, max_rhs, self.n)))
-            .and(Req::idx(2 * f.dim))
+            .and(Req::idx(Factor::iwork_len(f.dim, keep_a)))
     }
 
     /// Whether the rotational analysis is held for the whole solve (the preconditioner needs it in
