@@ -50,11 +50,20 @@ fn high_water_is_the_plans_peak_for_the_rank_reached() {
         for p in preconditioners {
             for init in [Initialization::Chordal, Initialization::Random(7)] {
                 for (r0, r_max) in [(d + 1, d + 1), (d + 1, 10), (5, 10)] {
+                    // The firmware's memory choices too: no copy of the certificate matrix, its
+                    // analysis made per verification (each with one preconditioner).
+                    let (residual_copy, hold_certificate_analysis) = match p {
+                        Preconditioner::RegularizedCholesky => (true, true),
+                        Preconditioner::Jacobi => (false, false),
+                        Preconditioner::Identity => (true, false),
+                    };
                     let opts = Options {
                         preconditioner: p,
                         init,
                         r0,
                         r_max,
+                        residual_copy,
+                        hold_certificate_analysis,
                         ..Options::default()
                     };
                     let plan = plan_graph(&g, &opts).unwrap();
