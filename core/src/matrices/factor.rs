@@ -117,8 +117,8 @@ impl<'a> Analysis<'a> {
     }
 }
 
-/// A numeric LDL^T of an [`Analysis`], with solve scratch: values are filled in place into the
-/// factor's permuted copy of A ([`Factor::fill_target`]), then factored.
+/// A numeric LDL^T of an [`Analysis`], with solve scratch: A's values are filled in place into
+/// L's own storage ([`Factor::fill_target`]), then factored.
 pub struct Factor<'a> {
     /// Symbolic analysis (ordering, elimination tree, column counts); also where entries go.
     pub symbolic: SymbolicCholesky<'a>,

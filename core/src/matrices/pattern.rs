@@ -7,7 +7,7 @@ use crate::sparse::{CscRef, LPositions, SymbolicCholesky};
 use crate::workspace::{Arena, OutOfMemory, Req};
 
 /// Where entry (row, col) of a symmetric matrix is stored: the fills write through this, so the
-/// same assembly serves A's own pattern and a factor's permuted copy of it.
+/// same assembly serves A's own pattern and a factor's storage (see `sparse::LPositions`).
 pub trait Positions {
     /// Position of entry (row, col) (either triangle), if stored.
     fn position(&self, row: usize, col: usize) -> Option<usize>;
