@@ -143,14 +143,14 @@ fuzz_target!(|input: Input| {
         opts.init = sesync_core::solver::Initialization::Random(seed as u64);
     }
     let sreq = Plan::scratch_req(d, n, graph.m());
-    let (mut sf, mut si) = (vec![0.0; sreq.f64s], vec![0u32; sreq.idx]);
-    let mut scratch = Arena::new(&mut sf, &mut si);
+    let mut sf = vec![0.0; sreq.buffer_len()];
+    let mut scratch = Arena::new(&mut sf);
     let mut edge_scratch = edges.clone();
     let Ok(plan) = Plan::compute(&graph, &opts, &mut scratch, &mut edge_scratch) else {
         return;
     };
-    let (mut f, mut i) = (vec![0.0; plan.total.f64s], vec![0u32; plan.total.idx]);
-    let mut arena = Arena::new(&mut f, &mut i);
+    let mut f = vec![0.0; plan.total.buffer_len()];
+    let mut arena = Arena::new(&mut f);
     let mut poses = vec![Pose::identity(d); n];
     let mut reports = vec![Report::BLANK; plan.components];
     edge_scratch.truncate(plan.edge_scratch);
@@ -164,14 +164,14 @@ fuzz_target!(|input: Input| {
     );
     let hw = arena.high_water();
     assert!(
-        hw.f64s <= plan.total.f64s && hw.idx <= plan.total.idx,
+        hw.bytes() <= plan.total.bytes(),
         "high water {hw:?} above the plan {:?}",
         plan.total
     );
     if let Ok((report, _)) = result {
         check(&report, &opts, &graph, &poses);
         if let Some(expected) = plan.expected_high_water(&report) {
-            assert_eq!(hw, expected, "{report:?}");
+            assert_eq!(hw.bytes(), expected.bytes(), "{report:?}");
         }
     }
 });
