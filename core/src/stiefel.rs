@@ -50,6 +50,14 @@ pub fn axpy(alpha: f64, x: &[f64], out: &mut [f64]) {
 
 /// sym(Y_i^T X_i) for block i into `out` (d x d column-major): one block of SymBlockDiag_d(Y^T X).
 pub fn sym_block(y: &[f64], x: &[f64], r: usize, d: usize, out: &mut [f64; MAX_D * MAX_D]) {
+    match d {
+        2 => sym_block_fixed::<2>(y, x, r, out),
+        3 => sym_block_fixed::<3>(y, x, r, out),
+        _ => sym_block_general(y, x, r, d, out),
+    }
+}
+
+fn sym_block_general(y: &[f64], x: &[f64], r: usize, d: usize, out: &mut [f64; MAX_D * MAX_D]) {
     for p in 0..d {
         for q in 0..=p {
             let mut a = 0.0;
@@ -65,6 +73,26 @@ pub fn sym_block(y: &[f64], x: &[f64], r: usize, d: usize, out: &mut [f64; MAX_D
     }
 }
 
+/// [`sym_block`] for d = D known at compile time: the same sums in the same order (bit-identical).
+fn sym_block_fixed<const D: usize>(y: &[f64], x: &[f64], r: usize, out: &mut [f64; MAX_D * MAX_D]) {
+    let (y, x) = (&y[..D * r], &x[..D * r]);
+    for p in 0..D {
+        for q in 0..=p {
+            let mut a = 0.0;
+            let mut b = 0.0;
+            let (yp, yq) = (&y[p * r..(p + 1) * r], &y[q * r..(q + 1) * r]);
+            let (xp, xq) = (&x[p * r..(p + 1) * r], &x[q * r..(q + 1) * r]);
+            for (((&ypk, &xqk), &yqk), &xpk) in yp.iter().zip(xq).zip(yq).zip(xp) {
+                a += ypk * xqk;
+                b += yqk * xpk;
+            }
+            let s = 0.5 * (a + b);
+            out[q * D + p] = s;
+            out[p * D + q] = s;
+        }
+    }
+}
+
 /// out_i -= a_i * s_i for every block, with s the d x d blocks given in `blocks` (n * d * d).
 pub fn sub_block_products(a: &[f64], blocks: &[f64], shape: Shape, out: &mut [f64]) {
     let (r, d) = (shape.r, shape.d);
@@ -74,11 +102,12 @@ pub fn sub_block_products(a: &[f64], blocks: &[f64], shape: Shape, out: &mut [f6
         let si = &blocks[i * d * d..(i + 1) * d * d];
         let oi = &mut out[i * bs..(i + 1) * bs];
         for q in 0..d {
+            let oq = &mut oi[q * r..(q + 1) * r];
             for p in 0..d {
                 let s = si[q * d + p];
                 if s != 0.0 {
-                    for k in 0..r {
-                        oi[q * r + k] -= ai[p * r + k] * s;
+                    for (o, &av) in oq.iter_mut().zip(&ai[p * r..(p + 1) * r]) {
+                        *o -= av * s;
                     }
                 }
             }
@@ -96,10 +125,11 @@ pub fn project_tangent(y: &[f64], x: &mut [f64], shape: Shape) {
         sym_block(yi, &x[i * bs..(i + 1) * bs], r, d, &mut s);
         let xi = &mut x[i * bs..(i + 1) * bs];
         for q in 0..d {
+            let xq = &mut xi[q * r..(q + 1) * r];
             for p in 0..d {
                 let sv = s[q * d + p];
-                for k in 0..r {
-                    xi[q * r + k] -= yi[p * r + k] * sv;
+                for (xv, &yv) in xq.iter_mut().zip(&yi[p * r..(p + 1) * r]) {
+                    *xv -= yv * sv;
                 }
             }
         }

@@ -223,7 +223,7 @@ fn check_matrix(m: &Sym, ordering: Ordering<'_>, rng: &mut Rng) {
     assert_eq!(num.min_pivot(), min);
 
     // Multi-RHS solves, row-major, against the dense solve.
-    for nrhs in [1usize, 3] {
+    for nrhs in [1usize, 3, 5, 11] {
         let b = DMatrix::from_fn(n, nrhs, |_, _| rng.sym());
         let mut x: Vec<f64> = (0..n * nrhs).map(|t| b[(t / nrhs, t % nrhs)]).collect();
         let mut work = vec![0.0; solve_req(n, nrhs).f64s];
@@ -243,6 +243,16 @@ fn check_matrix(m: &Sym, ordering: Ordering<'_>, rng: &mut Rng) {
         unpermute_rows(&sym, &y, &mut z, nrhs).unwrap();
         for (p, q) in z.iter().zip(&x) {
             assert!((p - q).abs() <= 1e-12 * (1.0 + q.abs()));
+        }
+        // Every width (the fixed-width kernels for 2 to 10, the general loop beyond) solves each
+        // column exactly as the one-column solve does: the same operations in the same order.
+        for (c, xc) in (0..nrhs).map(|c| (c, x.iter().skip(c).step_by(nrhs))) {
+            let mut one: Vec<f64> = (0..n).map(|r| b[(r, c)]).collect();
+            let mut w1 = vec![0.0; n];
+            num.solve_in_place(&sym, &mut one, 1, &mut w1).unwrap();
+            for (p, q) in one.iter().zip(xc) {
+                assert_eq!(p.to_bits(), q.to_bits(), "column {c} of {nrhs}");
+            }
         }
         // A x = b through the sparse product.
         let mut ax = vec![0.0; n * nrhs];

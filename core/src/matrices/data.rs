@@ -100,12 +100,13 @@ impl<'a, 'g> DataMatrices<'a, 'g> {
     fn edge_u(y: &[f64], e: &Edge, r: usize, d: usize, u: &mut [f64]) {
         let bs = r * d;
         let i = e.i as usize;
-        for row in 0..r {
+        let yi = &y[i * bs..(i + 1) * bs];
+        for (row, ur) in u[..r].iter_mut().enumerate() {
             let mut s = 0.0;
-            for a in 0..d {
-                s += y[i * bs + a * r + row] * e.t[a];
+            for (a, &ta) in e.t[..d].iter().enumerate() {
+                s += yi[a * r + row] * ta;
             }
-            u[row] = -e.tau * s;
+            *ur = -e.tau * s;
         }
     }
 
@@ -136,10 +137,12 @@ impl<'a, 'g> DataMatrices<'a, 'g> {
         for e in self.edges {
             Self::edge_u(y, e, r, d, &mut u);
             let (i, j) = (e.i as usize, e.j as usize);
+            let (zi, zj) = (&rhs[i * r..(i + 1) * r], &rhs[j * r..(j + 1) * r]);
+            let oi = &mut out[i * bs..(i + 1) * bs];
             for row in 0..r {
-                let c = u[row] - e.tau * (rhs[j * r + row] - rhs[i * r + row]);
-                for a in 0..d {
-                    out[i * bs + a * r + row] -= c * e.t[a];
+                let c = u[row] - e.tau * (zj[row] - zi[row]);
+                for (a, &ta) in e.t[..d].iter().enumerate() {
+                    oi[a * r + row] -= c * ta;
                 }
             }
         }

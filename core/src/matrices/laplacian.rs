@@ -121,27 +121,87 @@ pub fn connection_laplacian_product(
     r: usize,
     out: &mut [f64],
 ) {
-    let bs = r * d;
+    match d {
+        2 => return product_fixed::<2>(edges, y, r, out),
+        3 => return product_fixed::<3>(edges, y, r, out),
+        _ => {}
+    }
     out.fill(0.0);
-    // Connection Laplacian (13): out_i += k Y_i - k Y_j R^T, out_j += k Y_j - k Y_i R.
+    for e in edges {
+        edge_product(d, e, y, r, out);
+    }
+}
+
+/// One edge's terms of (13): out_i += k Y_i - k Y_j R^T, out_j += k Y_j - k Y_i R.
+fn edge_product(d: usize, e: &Edge, y: &[f64], r: usize, out: &mut [f64]) {
+    let bs = r * d;
+    let (i, j) = (e.i as usize, e.j as usize);
+    let k = e.kappa;
+    for a in 0..d {
+        for row in 0..r {
+            let yi = y[i * bs + a * r + row];
+            let yj = y[j * bs + a * r + row];
+            out[i * bs + a * r + row] += k * yi;
+            out[j * bs + a * r + row] += k * yj;
+        }
+        for b in 0..d {
+            let rab = k * e.rot(d, a, b);
+            for row in 0..r {
+                // (Y_j R^T)[:, a] = sum_b Y_j[:, b] R[a, b]; (Y_i R)[:, b] = sum_a Y_i[:, a] R[a, b]
+                let yjb = y[j * bs + b * r + row];
+                let yia = y[i * bs + a * r + row];
+                out[i * bs + a * r + row] -= rab * yjb;
+                out[j * bs + b * r + row] -= rab * yia;
+            }
+        }
+    }
+}
+
+/// [`connection_laplacian_product`] for d = D known at compile time, on block slices: the same
+/// operations in the same order per entry (bit-identical), without per-entry index arithmetic.
+fn product_fixed<const D: usize>(edges: &[Edge], y: &[f64], r: usize, out: &mut [f64]) {
+    let bs = r * D;
+    out.fill(0.0);
     for e in edges {
         let (i, j) = (e.i as usize, e.j as usize);
-        let k = e.kappa;
-        for a in 0..d {
-            for row in 0..r {
-                let yi = y[i * bs + a * r + row];
-                let yj = y[j * bs + a * r + row];
-                out[i * bs + a * r + row] += k * yi;
-                out[j * bs + a * r + row] += k * yj;
+        let (yi, yj) = (&y[i * bs..(i + 1) * bs], &y[j * bs..(j + 1) * bs]);
+        // Disjoint output blocks; a self-loop (which a graph never holds) takes the general path.
+        let (oi, oj) = match i.cmp(&j) {
+            core::cmp::Ordering::Less => {
+                let (lo, hi) = out.split_at_mut(j * bs);
+                (&mut lo[i * bs..(i + 1) * bs], &mut hi[..bs])
             }
-            for b in 0..d {
-                let rab = k * e.rot(d, a, b);
-                for row in 0..r {
-                    // (Y_j R^T)[:, a] = sum_b Y_j[:, b] R[a, b]; (Y_i R)[:, b] = sum_a Y_i[:, a] R[a, b]
-                    let yjb = y[j * bs + b * r + row];
-                    let yia = y[i * bs + a * r + row];
-                    out[i * bs + a * r + row] -= rab * yjb;
-                    out[j * bs + b * r + row] -= rab * yia;
+            core::cmp::Ordering::Greater => {
+                let (lo, hi) = out.split_at_mut(i * bs);
+                (&mut hi[..bs], &mut lo[j * bs..(j + 1) * bs])
+            }
+            core::cmp::Ordering::Equal => {
+                edge_product(D, e, y, r, out);
+                continue;
+            }
+        };
+        let k = e.kappa;
+        for a in 0..D {
+            let yia = &yi[a * r..(a + 1) * r];
+            for (((o_i, o_j), &y_i), &y_j) in oi[a * r..(a + 1) * r]
+                .iter_mut()
+                .zip(oj[a * r..(a + 1) * r].iter_mut())
+                .zip(yia)
+                .zip(&yj[a * r..(a + 1) * r])
+            {
+                *o_i += k * y_i;
+                *o_j += k * y_j;
+            }
+            for b in 0..D {
+                let rab = k * e.rot(D, a, b);
+                let yjb = &yj[b * r..(b + 1) * r];
+                let oia = &mut oi[a * r..(a + 1) * r];
+                let ojb = &mut oj[b * r..(b + 1) * r];
+                for (((o_i, o_j), &y_jb), &y_ia) in
+                    oia.iter_mut().zip(ojb.iter_mut()).zip(yjb).zip(yia)
+                {
+                    *o_i -= rab * y_jb;
+                    *o_j -= rab * y_ia;
                 }
             }
         }

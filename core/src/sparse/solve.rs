@@ -49,6 +49,61 @@ pub fn unpermute_rows(
     Ok(())
 }
 
+/// Calls `$f::<W>` for the widths the staircase uses (2 to 10 right-hand sides), `None` otherwise:
+/// a width known at compile time turns each row update into straight-line code.
+macro_rules! with_width {
+    ($w:expr, $f:ident, $($a:expr),*) => {
+        match $w {
+            2 => Some($f::<2>($($a),*)),
+            3 => Some($f::<3>($($a),*)),
+            4 => Some($f::<4>($($a),*)),
+            5 => Some($f::<5>($($a),*)),
+            6 => Some($f::<6>($($a),*)),
+            7 => Some($f::<7>($($a),*)),
+            8 => Some($f::<8>($($a),*)),
+            9 => Some($f::<9>($($a),*)),
+            10 => Some($f::<10>($($a),*)),
+            _ => None,
+        }
+    };
+}
+
+/// `Y <- L^{-1} Y` for W right-hand sides (rows of W entries); the same operations, in the same
+/// order, as the general loop, so the result is bit-identical to it.
+fn forward_fixed<const W: usize>(lp: &[u32], li: &[u32], lx: &[f64], n: usize, y: &mut [f64]) {
+    let (rows, _) = y.as_chunks_mut::<W>();
+    for j in 0..n {
+        let yj = rows[j];
+        for (&i, &l) in li[lp[j] as usize..lp[j + 1] as usize]
+            .iter()
+            .zip(&lx[lp[j] as usize..lp[j + 1] as usize])
+        {
+            let t = &mut rows[i as usize];
+            for c in 0..W {
+                t[c] -= l * yj[c];
+            }
+        }
+    }
+}
+
+/// `Y <- L^{-T} Y` for W right-hand sides (see [`forward_fixed`]).
+fn backward_fixed<const W: usize>(lp: &[u32], li: &[u32], lx: &[f64], n: usize, y: &mut [f64]) {
+    let (rows, _) = y.as_chunks_mut::<W>();
+    for j in (0..n).rev() {
+        let mut s = rows[j];
+        for (&i, &l) in li[lp[j] as usize..lp[j + 1] as usize]
+            .iter()
+            .zip(&lx[lp[j] as usize..lp[j + 1] as usize])
+        {
+            let t = &rows[i as usize];
+            for c in 0..W {
+                s[c] -= l * t[c];
+            }
+        }
+        rows[j] = s;
+    }
+}
+
 impl NumericCholesky<'_> {
     /// Errors unless the factor is complete, matches `sym`, and `len` holds n x nrhs.
     fn check_solve(
@@ -108,6 +163,17 @@ impl NumericCholesky<'_> {
             }
             return Ok(());
         }
+        if let Some(()) = with_width!(
+            nrhs,
+            forward_fixed,
+            lp,
+            self.l_row_idx,
+            &self.store[..],
+            self.n,
+            y
+        ) {
+            return Ok(());
+        }
         for j in 0..self.n {
             // Rows below j live in `tail`; row j itself is the last row of `head`.
             let (head, tail) = y.split_at_mut((j + 1) * nrhs);
@@ -159,6 +225,17 @@ impl NumericCholesky<'_> {
                 }
                 y[j] = s;
             }
+            return Ok(());
+        }
+        if let Some(()) = with_width!(
+            nrhs,
+            backward_fixed,
+            lp,
+            self.l_row_idx,
+            &self.store[..],
+            self.n,
+            y
+        ) {
             return Ok(());
         }
         for j in (0..self.n).rev() {
