@@ -59,6 +59,9 @@
 // Index loops mirror the paper's and CSparse's notation in the numeric kernels.
 #![allow(clippy::needless_range_loop)]
 
+#[macro_use]
+mod widths;
+
 pub mod certificate;
 pub mod chordal;
 pub mod dense;

@@ -117,6 +117,9 @@ pub fn sub_block_products(a: &[f64], blocks: &[f64], shape: Shape, out: &mut [f6
 
 /// Tangent-space projection (41) in place: X <- X - Y SymBlockDiag_d(Y^T X).
 pub fn project_tangent(y: &[f64], x: &mut [f64], shape: Shape) {
+    if let Some(()) = with_dim_rank!(shape.d, shape.r, project_tangent_dr, y, x, shape.n) {
+        return;
+    }
     let (r, d) = (shape.r, shape.d);
     let bs = shape.block();
     let mut s = [0.0; MAX_D * MAX_D];
@@ -130,6 +133,37 @@ pub fn project_tangent(y: &[f64], x: &mut [f64], shape: Shape) {
                 let sv = s[q * d + p];
                 for (xv, &yv) in xq.iter_mut().zip(&yi[p * r..(p + 1) * r]) {
                     *xv -= yv * sv;
+                }
+            }
+        }
+    }
+}
+
+/// [`project_tangent`] for d = D and r = R known at compile time: [`sym_block`]'s sums and the
+/// update in the same order (bit-identical).
+fn project_tangent_dr<const D: usize, const R: usize>(y: &[f64], x: &mut [f64], n: usize) {
+    let (yb, _) = y[..n * D * R].as_chunks::<R>();
+    let (xb, _) = x[..n * D * R].as_chunks_mut::<R>();
+    for (yi, xi) in yb.chunks_exact(D).zip(xb.chunks_exact_mut(D)) {
+        let mut s = [[0.0; D]; D];
+        for p in 0..D {
+            for q in 0..=p {
+                let (mut a, mut b) = (0.0, 0.0);
+                for k in 0..R {
+                    a += yi[p][k] * xi[q][k];
+                    b += yi[q][k] * xi[p][k];
+                }
+                let v = 0.5 * (a + b);
+                s[q][p] = v;
+                s[p][q] = v;
+            }
+        }
+        for q in 0..D {
+            for p in 0..D {
+                // s[q][p] is entry q * d + p of sym_block's column-major output.
+                let sv = s[q][p];
+                for k in 0..R {
+                    xi[q][k] -= yi[p][k] * sv;
                 }
             }
         }

@@ -10,6 +10,7 @@ use sesync_core::matrices::{
     PIN,
 };
 use sesync_core::sparse::LPositions;
+use sesync_core::stiefel::{project_tangent, Shape};
 use sesync_core::{Arena, Pose};
 use sesync_tests::dense;
 use sesync_tests::random::random_graph;
@@ -62,25 +63,42 @@ fn q_products_match_dense_q_tilde() {
         let q = dense::q_tilde(d, n, &g.edges);
         let mut b = Buffers::new();
         let mut arena = Arena::new(&mut b.f);
-        let r = 4;
-        let mut dm = DataMatrices::new(&graph, r, &mut arena).unwrap();
-        // Y (r x dn, column-major) with deterministic pseudo-random entries.
-        let y = DMatrix::from_fn(r, d * n, |i, j| {
-            ((i * 31 + j * 17 + seed as usize) % 13) as f64 / 7.0 - 0.8
-        });
-        let mut out = vec![0.0; r * d * n];
-        dm.q_product(y.as_slice(), r, &mut out).unwrap();
-        let want = &y * &q;
-        let got = DMatrix::from_column_slice(r, d * n, &out);
-        assert!(
-            mat_rel(&got, &want) < 1e-10,
-            "d={d} n={n}: Q product rel err {}",
-            mat_rel(&got, &want)
-        );
-        // F(Y) = tr(Q Y^T Y).
-        let f_dense = (&y * &q * y.transpose()).trace();
-        let f_ours: f64 = y.as_slice().iter().zip(&out).map(|(a, b)| a * b).sum();
-        assert!(rel(f_ours, f_dense) < 1e-10);
+        let mut dm = DataMatrices::new(&graph, 11, &mut arena).unwrap();
+        // Ranks 1 and 11 take the general loops, 2 to 10 the fixed-width kernels.
+        for r in [1, 2, 3, 4, 5, 6, 8, 10, 11] {
+            // Y (r x dn, column-major) with deterministic pseudo-random entries.
+            let y = DMatrix::from_fn(r, d * n, |i, j| {
+                ((i * 31 + j * 17 + seed as usize) % 13) as f64 / 7.0 - 0.8
+            });
+            let mut out = vec![0.0; r * d * n];
+            dm.q_product(y.as_slice(), r, &mut out).unwrap();
+            let want = &y * &q;
+            let got = DMatrix::from_column_slice(r, d * n, &out);
+            assert!(
+                mat_rel(&got, &want) < 1e-10,
+                "d={d} n={n}: Q product rel err {}",
+                mat_rel(&got, &want)
+            );
+            // F(Y) = tr(Q Y^T Y).
+            let f_dense = (&y * &q * y.transpose()).trace();
+            let f_ours: f64 = y.as_slice().iter().zip(&out).map(|(a, b)| a * b).sum();
+            assert!(rel(f_ours, f_dense) < 1e-10);
+            // The tangent projection (41), X_i - Y_i sym(Y_i^T X_i), block by block against dense.
+            let mut x = out.clone();
+            project_tangent(y.as_slice(), &mut x, Shape { r, d, n });
+            for i in 0..n {
+                let yi = y.columns(i * d, d);
+                let oi = DMatrix::from_column_slice(r, d, &out[i * r * d..(i + 1) * r * d]);
+                let s = yi.transpose() * &oi;
+                let want = &oi - yi * (&s + s.transpose()) * 0.5;
+                let got = DMatrix::from_column_slice(r, d, &x[i * r * d..(i + 1) * r * d]);
+                assert!(
+                    mat_rel(&got, &want) < 1e-12,
+                    "d={d} r={r}: projection of block {i}: {}",
+                    mat_rel(&got, &want)
+                );
+            }
+        }
     }
 }
 

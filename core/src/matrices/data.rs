@@ -120,6 +120,18 @@ impl<'a, 'g> DataMatrices<'a, 'g> {
         let d = self.d;
         let bs = r * d;
         let rhs = &mut self.rhs[..self.n * r];
+        if let Some(r) = with_dim_rank!(
+            d,
+            r,
+            translational_dr,
+            self.edges,
+            y,
+            rhs,
+            &mut self.translational,
+            out
+        ) {
+            return r;
+        }
         rhs.fill(0.0);
         let mut u = [0.0f64; crate::dense::MAX_SMALL];
         // b = A Omega T Y^T, with A_ie = -1 at the tail, +1 at the head.
@@ -252,4 +264,58 @@ pub fn objective(d: usize, edges: &[Edge], rot: &[f64], t: &[f64]) -> f64 {
         total = sum;
     }
     total + carry
+}
+
+/// u_e = tau_e (-Y_i t_e) for d = D, r = R ([`DataMatrices::edge_u`], the same sums).
+#[inline]
+fn edge_u_dr<const D: usize, const R: usize>(yi: &[[f64; R]], e: &Edge) -> [f64; R] {
+    let mut u = [0.0; R];
+    for row in 0..R {
+        let mut s = 0.0;
+        for a in 0..D {
+            s += yi[a][row] * e.t[a];
+        }
+        u[row] = -e.tau * s;
+    }
+    u
+}
+
+/// The translational product of [`DataMatrices::q_product`] for d = D and r = R known at compile
+/// time: the same operations in the same order (bit-identical).
+fn translational_dr<const D: usize, const R: usize>(
+    edges: &[Edge],
+    y: &[f64],
+    rhs: &mut [f64],
+    factor: &mut Factor<'_>,
+    out: &mut [f64],
+) -> Result<(), SparseError> {
+    let (yb, _) = y.as_chunks::<R>();
+    {
+        let (z, _) = rhs.as_chunks_mut::<R>();
+        z.fill([0.0; R]);
+        for e in edges {
+            let (i, j) = (e.i as usize, e.j as usize);
+            let u = edge_u_dr::<D, R>(&yb[i * D..(i + 1) * D], e);
+            for row in 0..R {
+                z[i][row] -= u[row];
+                z[j][row] += u[row];
+            }
+        }
+        z[PIN] = [0.0; R];
+    }
+    factor.solve(rhs, R)?;
+    let (z, _) = rhs.as_chunks::<R>();
+    let (ob, _) = out.as_chunks_mut::<R>();
+    for e in edges {
+        let (i, j) = (e.i as usize, e.j as usize);
+        let u = edge_u_dr::<D, R>(&yb[i * D..(i + 1) * D], e);
+        let oi = &mut ob[i * D..(i + 1) * D];
+        for row in 0..R {
+            let c = u[row] - e.tau * (z[j][row] - z[i][row]);
+            for a in 0..D {
+                oi[a][row] -= c * e.t[a];
+            }
+        }
+    }
+    Ok(())
 }

@@ -121,6 +121,9 @@ pub fn connection_laplacian_product(
     r: usize,
     out: &mut [f64],
 ) {
+    if let Some(()) = with_dim_rank!(d, r, product_dr, edges, y, out) {
+        return;
+    }
     match d {
         2 => return product_fixed::<2>(edges, y, r, out),
         3 => return product_fixed::<3>(edges, y, r, out),
@@ -202,6 +205,47 @@ fn product_fixed<const D: usize>(edges: &[Edge], y: &[f64], r: usize, out: &mut 
                 {
                     *o_i -= rab * y_jb;
                     *o_j -= rab * y_ia;
+                }
+            }
+        }
+    }
+}
+
+/// [`connection_laplacian_product`] for d = D and r = R known at compile time: block columns as
+/// `[f64; R]` rows, the same operations in the same order per entry (bit-identical).
+fn product_dr<const D: usize, const R: usize>(edges: &[Edge], y: &[f64], out: &mut [f64]) {
+    let bs = R * D;
+    out.fill(0.0);
+    for e in edges {
+        let (i, j) = (e.i as usize, e.j as usize);
+        let (yi, yj) = (&y[i * bs..(i + 1) * bs], &y[j * bs..(j + 1) * bs]);
+        let (oi, oj) = match i.cmp(&j) {
+            core::cmp::Ordering::Less => {
+                let (lo, hi) = out.split_at_mut(j * bs);
+                (&mut lo[i * bs..(i + 1) * bs], &mut hi[..bs])
+            }
+            core::cmp::Ordering::Greater => {
+                let (lo, hi) = out.split_at_mut(i * bs);
+                (&mut hi[..bs], &mut lo[j * bs..(j + 1) * bs])
+            }
+            core::cmp::Ordering::Equal => {
+                edge_product(D, e, y, R, out);
+                continue;
+            }
+        };
+        let (yi, yj) = (yi.as_chunks::<R>().0, yj.as_chunks::<R>().0);
+        let (oi, oj) = (oi.as_chunks_mut::<R>().0, oj.as_chunks_mut::<R>().0);
+        let k = e.kappa;
+        for a in 0..D {
+            for c in 0..R {
+                oi[a][c] += k * yi[a][c];
+                oj[a][c] += k * yj[a][c];
+            }
+            for b in 0..D {
+                let rab = k * e.rot(D, a, b);
+                for c in 0..R {
+                    oi[a][c] -= rab * yj[b][c];
+                    oj[b][c] -= rab * yi[a][c];
                 }
             }
         }

@@ -49,25 +49,6 @@ pub fn unpermute_rows(
     Ok(())
 }
 
-/// Calls `$f::<W>` for the widths the staircase uses (2 to 10 right-hand sides), `None` otherwise:
-/// a width known at compile time turns each row update into straight-line code.
-macro_rules! with_width {
-    ($w:expr, $f:ident, $($a:expr),*) => {
-        match $w {
-            2 => Some($f::<2>($($a),*)),
-            3 => Some($f::<3>($($a),*)),
-            4 => Some($f::<4>($($a),*)),
-            5 => Some($f::<5>($($a),*)),
-            6 => Some($f::<6>($($a),*)),
-            7 => Some($f::<7>($($a),*)),
-            8 => Some($f::<8>($($a),*)),
-            9 => Some($f::<9>($($a),*)),
-            10 => Some($f::<10>($($a),*)),
-            _ => None,
-        }
-    };
-}
-
 /// `Y <- L^{-1} Y` for W right-hand sides (rows of W entries); the same operations, in the same
 /// order, as the general loop, so the result is bit-identical to it.
 fn forward_fixed<const W: usize>(lp: &[u32], li: &[u32], lx: &[f64], n: usize, y: &mut [f64]) {
