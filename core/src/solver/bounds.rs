@@ -34,6 +34,39 @@ impl Bound {
     };
 }
 
+/// A shift the staircase's verification proved at its final point, with the rounding floor of
+/// that very factorization: the bound needs no second factorization at the same point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Proof {
+    pub eta: f64,
+    pub floor: f64,
+    pub floor_schur: f64,
+}
+
+/// The gap budget's room beside the rounding gap: eta d n + floor d n + (cost - F(Y)) <= allowed,
+/// with 10% of it left for the rounding gap (at roundoff level when the relaxation is exact).
+fn room(allowed: f64, sdp_value: f64, cost: f64) -> f64 {
+    0.9 * allowed - (cost - sdp_value).max(0.0)
+}
+
+/// The shift the gap tolerance asks for, at most opts.eta: 80% of the room, so that a small a
+/// priori floor fits beside it. When the rounding gap alone exceeds the budget (inexact
+/// relaxation), the bound on p*_SDP is still sharpened to the gap tolerance relative to F(Y).
+pub(super) fn aimed_shift(opts: &Options, sdp_value: f64, cost: f64, dn: f64) -> f64 {
+    let room = room(opts.allowed_gap(cost), sdp_value, cost);
+    let want = if room > 0.0 {
+        0.8 * room
+    } else {
+        0.9 * opts.gap_tol * libm::fabs(sdp_value)
+    };
+    (want / dn).min(opts.eta).max(opts.eta * 1e-14)
+}
+
+/// The floor that needs no a posteriori residual: half of what the room leaves beside `eta`.
+pub(super) fn enough_floor(allowed: f64, sdp_value: f64, cost: f64, dn: f64, eta: f64) -> f64 {
+    0.5 * (room(allowed, sdp_value, cost) / dn - eta).max(0.0)
+}
+
 /// Shift tests on the certificate factor, remembering which shift the factor now holds.
 struct ShiftSearch<'e> {
     d: usize,
@@ -64,9 +97,18 @@ impl ShiftSearch<'_> {
         opts: &Options,
         target: f64,
         fresh: bool,
+        proof: Option<(Proof, bool)>,
     ) -> Result<Option<f64>, SolveError> {
         let mut best = None;
         let mut hi = opts.eta;
+        if let Some((p, fits)) = proof.filter(|_| fresh) {
+            // The staircase proved p.eta here: enough when it is the shift now aimed at, or when
+            // its bound fits the gap budget beside the rounded cost.
+            if p.eta <= target || fits {
+                return Ok(Some(p.eta));
+            }
+            hi = p.eta;
+        }
         // The staircase proved eta at this very point unless polishing has moved it since.
         if fresh || self.test(hi, cert)? {
             best = Some(hi);
@@ -131,11 +173,11 @@ pub(super) fn best_bound(
     fresh: bool,
     allowed: f64,
     amplification: f64,
+    proof: Option<Proof>,
 ) -> Result<Bound, SolveError> {
     let dn = (d * n) as f64;
-    // The gap budget asks for eta d n + floor d n + (cost - F(Y)) <= allowed; 10% of it is left for
-    // the rounding gap cost - F(Y) (at roundoff level when the relaxation is exact).
-    let room = 0.9 * allowed - (cost - sdp_value).max(0.0);
+    let room = room(allowed, sdp_value, cost);
+    let proof = proof.filter(|_| fresh && verified);
     let mut search = ShiftSearch {
         d,
         n,
@@ -144,41 +186,41 @@ pub(super) fn best_bound(
         target_failed: false,
     };
     let best = if verified {
-        // Aim at 80% of the room so that a small a priori floor fits beside the shift. When the
-        // rounding gap alone exceeds the budget (inexact relaxation), still sharpen the bound on
-        // p*_SDP to the gap tolerance relative to F(Y).
-        let want = if room > 0.0 {
-            0.8 * room
-        } else {
-            0.9 * opts.gap_tol * libm::fabs(sdp_value)
-        };
-        let target = (want / dn).min(opts.eta).max(opts.eta * 1e-14);
-        search.smallest(cert, opts, target, fresh)?
+        let target = aimed_shift(opts, sdp_value, cost, dn);
+        let fits = proof.map(|p| (p, (p.eta + p.floor) * dn <= room));
+        search.smallest(cert, opts, target, fresh, fits)?
     } else {
         search.loose(cert, opts, sdp_value)?
     };
     let Some(eta) = best else {
         return Ok(Bound::NONE);
     };
-    // The floor belongs to the factorization at `eta`: refactor only if another one came after
-    // (deterministic: it succeeds again).
-    if search.last != Some(eta) && !search.test(eta, cert)? {
-        return Ok(Bound::NONE);
-    }
     // The floor of the explicit matrix is what the bound uses; the floor carried through the Schur
     // complement by norm bounds (floor_schur) is fully rigorous but far looser, reported apart.
-    // A floor below half of what the budget leaves beside eta needs no a posteriori residual.
-    let enough = 0.5 * (room / dn - eta).max(0.0);
-    let (floor, floor_schur) = rounding_floor(
-        cert.factor,
-        d,
-        n,
-        edges,
-        cert.lambda,
-        eta,
-        amplification,
-        enough,
-    );
+    let (floor, floor_schur) = match proof.filter(|p| p.eta == eta && search.last.is_none()) {
+        // The staircase's own factorization at this shift and point gave its floor.
+        Some(p) => (p.floor, p.floor_schur),
+        None => {
+            // The floor belongs to the factorization at `eta`: refactor only if another one came
+            // after (deterministic: it succeeds again).
+            if search.last != Some(eta) && !search.test(eta, cert)? {
+                return Ok(Bound::NONE);
+            }
+            // A floor below half of what the budget leaves beside eta needs no a posteriori
+            // residual.
+            let enough = enough_floor(allowed, sdp_value, cost, dn, eta);
+            rounding_floor(
+                cert.factor,
+                d,
+                n,
+                edges,
+                cert.lambda,
+                eta,
+                amplification,
+                enough,
+            )
+        }
+    };
     let mut bound = (eta + floor, floor, eta + floor_schur);
     // If the floor pushed the bound past the budget, try once more with the floor taken off the
     // shift (the floor hardly depends on the shift).

@@ -98,6 +98,9 @@ fn solve_connected_into(
         verify_us: 0,
         write: &mut write,
         best: f64::INFINITY,
+        opts: *opts,
+        amplification: init.amplification,
+        proof: None,
     };
     let t_init = phases.clock.micros();
     // Staircase (Algorithm 1), verifying at every rank, up to the rank the memory allows.

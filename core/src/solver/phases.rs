@@ -2,9 +2,9 @@
 //! need is not held while it runs. No trust-region scratch while the certificate factor exists,
 //! no preconditioner factor while certifying.
 
-use super::bounds::Certificate;
+use super::bounds::{aimed_shift, enough_floor, Certificate, Proof};
 use super::setup::data_matrices;
-use super::{Preconditioner, SolveError};
+use super::{Options, Preconditioner, SolveError};
 use crate::certificate::{min_eigenpair, test_shift, EigScratch, ShiftTest};
 use crate::graph::Edge;
 use crate::matrices::{objective, Analysis, Factor, Kind};
@@ -56,6 +56,12 @@ pub(super) struct Phases<'s, 'a, 'g> {
     pub write: &'s mut dyn FnMut(&[f64], &[f64]),
     /// Cost of the best estimate written so far (+inf before the first).
     pub best: f64,
+    /// The options (gap tolerances: the shift a verification aims at first).
+    pub opts: Options,
+    /// The bound on ||L_r^-1 V_r|| the rounding floor carries through the Schur complement.
+    pub amplification: f64,
+    /// What the last verification proved at its point, when it proved the aimed shift.
+    pub proof: Option<Proof>,
 }
 
 impl<'a, 'g> Phases<'_, 'a, 'g> {
@@ -250,10 +256,38 @@ impl Levels for Phases<'_, '_, '_> {
         let f = self.evaluate(y, shape, counters)?;
         let (d, n, edges) = (shape.d, shape.n, self.edges());
         self.verify_us += self.clock.micros().saturating_sub(t0);
-        let proven = self.with_certificate(|c| {
+        // The shift the gap tolerance needs, with F(Y) for the cost (the rounding comes later; the
+        // bound tests again if the rounded cost asks for less).
+        let dn = (d * n) as f64;
+        let aim = aimed_shift(&self.opts, f, f, dn).min(eta);
+        let enough = enough_floor(self.opts.allowed_gap(f), f, f, dn, aim);
+        let amplification = self.amplification;
+        let (proven, proof) = self.with_certificate(|c| {
+            // The aimed shift first: proving it proves eta too (aim <= eta), and with its floor
+            // the bound needs no second factorization at this point.
+            let floor = Some((amplification, enough));
+            if let ShiftTest::Proven {
+                eta,
+                floor,
+                floor_schur,
+            } = test_shift(c.factor, d, n, edges, c.lambda, aim, floor)?
+            {
+                return Ok((
+                    true,
+                    Some(Proof {
+                        eta,
+                        floor,
+                        floor_schur,
+                    }),
+                ));
+            }
+            if aim >= eta {
+                return Ok((false, None));
+            }
             let r = test_shift(c.factor, d, n, edges, c.lambda, eta, None)?;
-            Ok(matches!(r, ShiftTest::Proven { .. }))
+            Ok((matches!(r, ShiftTest::Proven { .. }), None))
         })?;
+        self.proof = proof;
         Ok((f, proven))
     }
 

@@ -116,6 +116,7 @@ pub(super) fn verify_and_round(
         let cost = phases.best;
         *round_us += phases.clock.micros().saturating_sub(t0);
         let allowed = opts.allowed_gap(cost);
+        let proof = phases.proof;
         let bound = phases.with_certificate(|c| {
             best_bound(
                 c,
@@ -129,6 +130,7 @@ pub(super) fn verify_and_round(
                 fresh && polish == 0,
                 allowed,
                 amplification,
+                proof,
             )
         })?;
         let mut estimate = Estimate {
