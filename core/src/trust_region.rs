@@ -107,6 +107,8 @@ pub struct Counters {
     pub q_products: u64,
     /// Eigen-solver iterations.
     pub eig_iterations: u64,
+    /// Numeric factorizations of the certificate matrix (shift tests).
+    pub certificate_factorizations: u64,
 }
 
 /// Why the trust region stopped.

@@ -190,6 +190,7 @@ pub fn report_json(graph: &Graph<'_>, sol: &HostSolution, read_s: f64) -> Value 
         "hvps": r.counters.hvps,
         "cg_iterations": r.counters.cg_iterations,
         "eig_iterations": r.counters.eig_iterations,
+        "certificate_factorizations": r.counters.certificate_factorizations,
         "polish_rounds": r.polish_rounds,
         "workspace_bytes": sol.plan.bytes(),
         "workspace_high_water_bytes": sol.high_water.bytes(),

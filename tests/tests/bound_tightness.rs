@@ -51,3 +51,24 @@ fn the_bound_on_the_relaxation_is_within_the_gap_tolerance() {
         assert_eq!(r.status, Status::RelaxationNotExact, "{case}");
     }
 }
+
+/// When the staircase's verification proves the shift the gap tolerance needs, that factorization
+/// (and its floor) gives the bound: one numeric factorization of the certificate matrix in all,
+/// host and firmware defaults alike, on fixtures that certify at the first level.
+#[test]
+fn a_first_level_certificate_takes_one_factorization() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../fixtures/");
+    for name in ["cube3d_s4.g2o", "grid2d_s8.g2o"] {
+        let loaded =
+            sesync_std::read_graph(format!("{dir}{name}"), &ReadOptions::default()).unwrap();
+        let g = loaded.graph();
+        for opts in [Options::default(), Options::firmware(g.d())] {
+            let r = solve_graph(&g, &opts).unwrap().report;
+            let case = format!("{name}: {r:?}");
+            assert_eq!(r.status, Status::GloballyOptimal, "{case}");
+            assert_eq!(r.counters.staircase_levels, 1, "{case}");
+            assert_eq!(r.polish_rounds, 0, "{case}");
+            assert_eq!(r.counters.certificate_factorizations, 1, "{case}");
+        }
+    }
+}

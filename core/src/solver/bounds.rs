@@ -68,19 +68,22 @@ pub(super) fn enough_floor(allowed: f64, sdp_value: f64, cost: f64, dn: f64, eta
 }
 
 /// Shift tests on the certificate factor, remembering which shift the factor now holds.
-struct ShiftSearch<'e> {
+struct ShiftSearch<'e, 't> {
     d: usize,
     n: usize,
     edges: &'e [Edge],
+    /// Numeric factorizations done (the solve's counter).
+    tests: &'t mut u64,
     /// The shift of the factorization now held by the certificate factor, if it succeeded.
     last: Option<f64>,
     /// Whether a shift test at the target failed.
     target_failed: bool,
 }
 
-impl ShiftSearch<'_> {
+impl ShiftSearch<'_, '_> {
     /// Whether lambda_min(S) >= -eta is proven (one numeric factorization).
     fn test(&mut self, eta: f64, cert: &mut Certificate<'_, '_>) -> Result<bool, SolveError> {
+        *self.tests += 1;
         let (d, n, edges) = (self.d, self.n, self.edges);
         let r = test_shift(cert.factor, d, n, edges, cert.lambda, eta, None)
             .map_err(SolveError::Sparse)?;
@@ -174,6 +177,7 @@ pub(super) fn best_bound(
     allowed: f64,
     amplification: f64,
     proof: Option<Proof>,
+    factorizations: &mut u64,
 ) -> Result<Bound, SolveError> {
     let dn = (d * n) as f64;
     let room = room(allowed, sdp_value, cost);
@@ -182,6 +186,7 @@ pub(super) fn best_bound(
         d,
         n,
         edges,
+        tests: factorizations,
         last: None,
         target_failed: false,
     };
@@ -226,6 +231,7 @@ pub(super) fn best_bound(
     // shift (the floor hardly depends on the shift).
     let eta2 = room / dn - 1.1 * floor;
     if verified && bound.0 * dn > room && eta2 > 0.0 && eta2 < eta {
+        *search.tests += 1;
         if let ShiftTest::Proven {
             eta,
             floor,

@@ -172,6 +172,7 @@ fn combine(a: Report, b: Report) -> Report {
     counters.cg_iterations += b.counters.cg_iterations;
     counters.q_products += b.counters.q_products;
     counters.eig_iterations += b.counters.eig_iterations;
+    counters.certificate_factorizations += b.counters.certificate_factorizations;
     let timings = Timings {
         init_us: a.timings.init_us + b.timings.init_us,
         optimize_us: a.timings.optimize_us + b.timings.optimize_us,

@@ -262,10 +262,12 @@ impl Levels for Phases<'_, '_, '_> {
         let aim = aimed_shift(&self.opts, f, f, dn).min(eta);
         let enough = enough_floor(self.opts.allowed_gap(f), f, f, dn, aim);
         let amplification = self.amplification;
+        let tests = &mut counters.certificate_factorizations;
         let (proven, proof) = self.with_certificate(|c| {
             // The aimed shift first: proving it proves eta too (aim <= eta), and with its floor
             // the bound needs no second factorization at this point.
             let floor = Some((amplification, enough));
+            *tests += 1;
             if let ShiftTest::Proven {
                 eta,
                 floor,
@@ -284,6 +286,7 @@ impl Levels for Phases<'_, '_, '_> {
             if aim >= eta {
                 return Ok((false, None));
             }
+            *tests += 1;
             let r = test_shift(c.factor, d, n, edges, c.lambda, eta, None)?;
             Ok((matches!(r, ShiftTest::Proven { .. }), None))
         })?;

@@ -144,6 +144,7 @@ impl Report {
             cg_iterations: 0,
             q_products: 0,
             eig_iterations: 0,
+            certificate_factorizations: 0,
         },
         factors: [FactorSizes {
             dim: 0,

@@ -117,6 +117,7 @@ pub(super) fn verify_and_round(
         *round_us += phases.clock.micros().saturating_sub(t0);
         let allowed = opts.allowed_gap(cost);
         let proof = phases.proof;
+        let tests = &mut counters.certificate_factorizations;
         let bound = phases.with_certificate(|c| {
             best_bound(
                 c,
@@ -131,6 +132,7 @@ pub(super) fn verify_and_round(
                 allowed,
                 amplification,
                 proof,
+                tests,
             )
         })?;
         let mut estimate = Estimate {
