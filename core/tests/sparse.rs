@@ -187,6 +187,18 @@ fn check_matrix(m: &Sym, ordering: Ordering<'_>, rng: &mut Rng) {
     let mut num = NumericCholesky::new(&sym, &mut arena2).expect("numeric");
     assert_eq!(arena2.in_use(), nreq, "req is exact");
     num.factor(&sym, &v).expect("factor");
+    // The supernodal kernel agrees with the up-looking one (same pivots, other rounding).
+    let mut fb3 = buffer(nreq);
+    let mut arena3 = Arena::new(&mut fb3);
+    let mut rows = NumericCholesky::new(&sym, &mut arena3).expect("numeric");
+    rows.factor_by_rows(&sym, &v).expect("factor by rows");
+    let scale = rows.d().iter().fold(1.0f64, |m, x| m.max(x.abs()));
+    for (p, q) in num.d().iter().zip(rows.d()) {
+        assert!((p - q).abs() <= 1e-12 * scale, "pivot {p} vs {q}");
+    }
+    for (p, q) in num.l_values().iter().zip(rows.l_values()) {
+        assert!((p - q).abs() <= 1e-10 * (1.0 + q.abs()), "L {p} vs {q}");
+    }
 
     // Permutation is valid.
     let mut seen = vec![false; n];

@@ -3,13 +3,14 @@
 //!
 //! Pipeline: [`csc`] (borrowed CSC, pattern validation) -> [`amd`] (fill-reducing order) ->
 //! [`etree`] (elimination tree, column counts) -> [`symbolic`] (permuted pattern, L's columns) ->
-//! [`numeric`] (up-looking LDL^T) -> [`solve`] (multi-RHS triangular solves, row-major).
+//! [`numeric`] (LDL^T storage; up-looking kernel) and [`supernodal`] (the factorization) -> [`solve`] (multi-RHS triangular solves, row-major).
 
 pub mod amd;
 pub mod csc;
 pub mod etree;
 pub mod numeric;
 pub mod solve;
+pub mod supernodal;
 pub mod symbolic;
 
 pub use csc::{CscMut, CscRef};

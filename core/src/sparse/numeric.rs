@@ -1,5 +1,6 @@
-//! Numeric LDL^T, up-looking (row by row, like QDLDL): row k of L solves a triangular system whose
-//! pattern is the row subtree of k in the elimination tree. All memory is carved in
+//! Numeric LDL^T storage and the up-looking kernel (row by row, like QDLDL: row k of L solves a
+//! triangular system whose pattern is the row subtree of k in the elimination tree); the
+//! factorization itself is supernodal ([`super::supernodal`]) in the same storage. All memory is carved in
 //! [`NumericCholesky::new`]; [`NumericCholesky::factor`] allocates nothing and can run any number
 //! of times with new values of the same pattern.
 //!
@@ -30,17 +31,17 @@ pub struct NumericCholesky<'a> {
     pub(super) d_inv: &'a mut [f64],
     /// A copy of C = P A P^T's values as last factored (entry order of the symbolic's
     /// `permuted_pattern`), or empty when not kept.
-    a_copy: &'a mut [f64],
+    pub(super) a_copy: &'a mut [f64],
     /// Dense accumulator for one row of L.
-    y: &'a mut [f64],
+    pub(super) y: &'a mut [f64],
     /// `mark[i] == k` once node i joined the pattern of row k.
-    mark: &'a mut [u32],
+    pub(super) mark: &'a mut [u32],
     /// Pattern of the current row, in topological order at `stack[top..]`.
-    stack: &'a mut [u32],
+    pub(super) stack: &'a mut [u32],
     /// One tree path, before it is pushed on the stack.
-    path: &'a mut [u32],
+    pub(super) path: &'a mut [u32],
     /// Next free slot of each column of L during a factorization.
-    l_next: &'a mut [u32],
+    pub(super) l_next: &'a mut [u32],
     /// Whether the last [`Self::factor`] succeeded (solves need it).
     pub(super) factored: bool,
 }
@@ -161,6 +162,20 @@ impl<'a> NumericCholesky<'a> {
         self.factor_filled(sym)
     }
 
+    /// [`Self::factor`] by the up-looking kernel ([`Self::factor_up_looking`]).
+    pub fn factor_by_rows(
+        &mut self,
+        sym: &SymbolicCholesky<'_>,
+        a_values: &[f64],
+    ) -> Result<(), SparseError> {
+        self.check_symbolic(sym)?;
+        if a_values.len() != sym.nnz_a() || !sym.has_map() {
+            return Err(SparseError::SymbolicMismatch);
+        }
+        self.scatter(sym, a_values)?;
+        self.factor_up_looking(sym)
+    }
+
     /// Where to fill A before [`Self::factor_filled`]: its positions in this factor's storage
     /// (see [`LPositions`]) and the storage itself, zeroed. Marks the factor stale.
     pub fn fill_target<'s>(
@@ -180,8 +195,10 @@ impl<'a> NumericCholesky<'a> {
         )
     }
 
-    /// Factors the values filled through [`Self::fill_target`] in place.
-    pub fn factor_filled(&mut self, sym: &SymbolicCholesky<'_>) -> Result<(), SparseError> {
+    /// Factors the values filled through [`Self::fill_target`] in place, row by row: the
+    /// reference the supernodal [`Self::factor_filled`] is tested against (the same pivots in
+    /// exact arithmetic, other rounding).
+    pub fn factor_up_looking(&mut self, sym: &SymbolicCholesky<'_>) -> Result<(), SparseError> {
         self.check_symbolic(sym)?;
         self.factored = false;
         self.mark.fill(NONE);
@@ -201,6 +218,21 @@ impl<'a> NumericCholesky<'a> {
             self.d_inv[k] = 1.0 / dk;
         }
         self.factored = true;
+        Ok(())
+    }
+
+    /// Copies the filled values of C = P A P^T to `a_copy`, in C's entry order.
+    pub(super) fn copy_filled_a(&mut self, sym: &SymbolicCholesky<'_>) -> Result<(), SparseError> {
+        let c = sym.permuted_pattern();
+        for k in 0..self.n {
+            for p in c.col_range(k) {
+                let i = *c.row_idx.get(p).ok_or(SparseError::Internal)? as usize;
+                // C is upper (i <= k): the entry is L(k, i), or D_k.
+                let slot = lower_position(sym.l_col_ptr(), self.l_row_idx, k, i)
+                    .ok_or(SparseError::Internal)?;
+                *self.a_copy.get_mut(p).ok_or(SparseError::Internal)? = self.store[slot];
+            }
+        }
         Ok(())
     }
 

@@ -1,0 +1,154 @@
+//! Numeric LDL^T, left-looking by supernodes, in the factor's own storage and workspaces.
+//!
+//! A (fundamental) supernode is a run of columns f..l where each column's pattern is the next
+//! one's plus that next row: parent(j) = j + 1 and |L(:, j)| = |L(:, j + 1)| + 1. Its columns share
+//! the rows R below the diagonal block, so column c of the run stores rows c+1..l-1 and then R,
+//! contiguously. A supernode J is factored in three steps:
+//! 1. every descendant K whose remaining rows reach into J updates it: for each column j of J that
+//!    K has a row in, t = L_K(rows >= j) D_K L_K(j)^T is summed densely over K's columns (one
+//!    contiguous axpy per column of K) and subtracted from column j by a relative index map;
+//! 2. J's own columns, left to right: column j minus L(j, c) D_c times column c (c < j in J), a
+//!    contiguous axpy since column j's rows are a suffix of column c's;
+//! 3. J joins the list of the column its first row below the block belongs to.
+//!
+//! No memory beyond the up-looking kernel's: the lists live in its index workspaces, the dense
+//! update in its accumulator. The pivots are those of the same elimination order, so a
+//! non-positive pivot is reported at the same column as by [`NumericCholesky::factor_up_looking`].
+
+use super::numeric::NumericCholesky;
+use super::symbolic::SymbolicCholesky;
+use super::{SparseError, NONE};
+
+impl NumericCholesky<'_> {
+    /// Factors the values filled through [`Self::fill_target`] in place, by supernodes.
+    pub fn factor_filled(&mut self, sym: &SymbolicCholesky<'_>) -> Result<(), SparseError> {
+        self.check_symbolic(sym)?;
+        self.factored = false;
+        if !self.a_copy.is_empty() {
+            self.copy_filled_a(sym)?;
+        }
+        let n = self.n;
+        let lp = sym.l_col_ptr();
+        let parent = sym.parent();
+        let nnz_l = self.l_row_idx.len();
+        let len = |j: usize| (lp[j + 1] - lp[j]) as usize;
+        // Column j + 1 continues the supernode of column j.
+        let continues =
+            |j: usize| j + 1 < n && parent[j] as usize == j + 1 && len(j) == len(j + 1) + 1;
+        let end_of = |f: usize| {
+            let mut l = f + 1;
+            while continues(l - 1) {
+                l += 1;
+            }
+            l
+        };
+        let li = &*self.l_row_idx;
+        let store = &mut *self.store;
+        // Lists of supernodes by the column of their next row (heads by column, links and row
+        // cursors by a supernode's first column), and J's relative row map.
+        let head = &mut *self.l_next;
+        let next = &mut *self.stack;
+        let cursor = &mut *self.path;
+        let rel = &mut *self.mark;
+        let t = &mut *self.y;
+        head.fill(NONE);
+        let mut f = 0;
+        while f < n {
+            let l = end_of(f);
+            let r_j = &li[lp[l - 1] as usize..lp[l] as usize];
+            for i in f..l {
+                rel[i] = (i - f) as u32;
+            }
+            for (q, &i) in r_j.iter().enumerate() {
+                rel[i as usize] = (l - f + q) as u32;
+            }
+            // 1. Updates from the descendants waiting at J's columns.
+            for c0 in f..l {
+                let mut k = core::mem::replace(&mut head[c0], NONE);
+                while k != NONE {
+                    let kf = k as usize;
+                    let k_next = next[kf];
+                    let kl = end_of(kf);
+                    let r_k = &li[lp[kf] as usize + (kl - 1 - kf)..lp[kf + 1] as usize];
+                    let a = cursor[kf] as usize;
+                    let b = a + r_k[a..].iter().take_while(|&&i| (i as usize) < l).count();
+                    for jj in a..b {
+                        let j = r_k[jj] as usize;
+                        let m = r_k.len() - jj;
+                        let acc = &mut t[..m];
+                        for c in kf..kl {
+                            let off = lp[c] as usize + (kl - 1 - c) + jj;
+                            let col = &store[off..off + m];
+                            let s = col[0] * store[nnz_l + c];
+                            if c == kf {
+                                for (x, &v) in acc.iter_mut().zip(col) {
+                                    *x = v * s;
+                                }
+                            } else {
+                                for (x, &v) in acc.iter_mut().zip(col) {
+                                    *x += v * s;
+                                }
+                            }
+                        }
+                        store[nnz_l + j] -= acc[0];
+                        // Row i of column j sits at lp[j] + rel[i] - (j - f) - 1.
+                        let base = lp[j] as usize;
+                        let skip = j - f + 1;
+                        for (&i, &x) in r_k[jj + 1..].iter().zip(&acc[1..]) {
+                            let pos = (base + rel[i as usize] as usize)
+                                .checked_sub(skip)
+                                .ok_or(SparseError::Internal)?;
+                            if li.get(pos) != Some(&i) {
+                                return Err(SparseError::Internal);
+                            }
+                            store[pos] -= x;
+                        }
+                    }
+                    cursor[kf] = b as u32;
+                    if let Some(&row) = r_k.get(b) {
+                        next[kf] = head[row as usize];
+                        head[row as usize] = kf as u32;
+                    }
+                    k = k_next;
+                }
+            }
+            // 2. J's own columns.
+            for j in f..l {
+                let pj = lp[j] as usize;
+                let lenj = len(j);
+                let mut dj = store[nnz_l + j];
+                for c in f..j {
+                    let pc = lp[c] as usize;
+                    let ljc = store[pc + (j - c - 1)];
+                    let s = ljc * store[nnz_l + c];
+                    dj -= ljc * s;
+                    // Column c from row j + 1 on holds exactly column j's rows.
+                    let (lo, hi) = store.split_at_mut(pj);
+                    for (x, &v) in hi[..lenj].iter_mut().zip(&lo[pc + (j - c)..]) {
+                        *x -= s * v;
+                    }
+                }
+                if !(dj > 0.0 && dj.is_finite()) {
+                    return Err(SparseError::NotPositiveDefinite {
+                        column: sym.perm()[j] as usize,
+                    });
+                }
+                store[nnz_l + j] = dj;
+                let inv = 1.0 / dj;
+                self.d_inv[j] = inv;
+                for x in &mut store[pj..pj + lenj] {
+                    *x *= inv;
+                }
+            }
+            // 3. J waits at the column of its first row below the block.
+            if let Some(&row) = r_j.first() {
+                cursor[f] = 0;
+                next[f] = head[row as usize];
+                head[row as usize] = f as u32;
+            }
+            f = l;
+        }
+        self.factored = true;
+        Ok(())
+    }
+}
