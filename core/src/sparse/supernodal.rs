@@ -11,6 +11,11 @@
 //!    contiguous axpy since column j's rows are a suffix of column c's;
 //! 3. J joins the list of the column its first row below the block belongs to.
 //!
+//! Rounding: every entry is c minus a sum of products l_ik (l_jk d_k), then times fl(1 / d_j),
+//! evaluated in another order than row by row. Higham's Lemma 8.4 holds for any order of
+//! evaluation, so the a priori backward error bound of `Factor::backward_error_bound`
+//! (gamma_{c_i + 2} per row, c_i the row's entries in L) covers this kernel as well.
+//!
 //! No memory beyond the up-looking kernel's: the lists live in its index workspaces, the dense
 //! update in its accumulator. The pivots are those of the same elimination order, so a
 //! non-positive pivot is reported at the same column as by [`NumericCholesky::factor_up_looking`].
