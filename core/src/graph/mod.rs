@@ -1,0 +1,83 @@
+//! The measurement graph (Section 3.2): edges (i, j, R~_ij, t~_ij, kappa_ij, tau_ij) over n poses in SE(d).
+//!
+//! All storage is borrowed from the caller: [`GraphStorage`] builds a graph into caller slices (a
+//! `static` buffer on firmware, a `Vec` on a host) and [`Graph`] is the validated, read-only view the
+//! solver works on. Vertex ids in files are arbitrary `u64`; dense indices are the ranks of the ids in
+//! increasing order, and `ids` keeps the map so results can be written back with the original ids.
+
+mod components;
+mod storage;
+mod view;
+
+pub use components::{connected_components, extract_component};
+pub use storage::{id_table_len, GraphStorage};
+pub use view::{rotation_error, validate_edge, Graph};
+
+/// Largest supported dimension.
+pub const MAX_D: usize = 3;
+
+/// Rotations must satisfy ||R^T R - I||_max <= this and |det R - 1| <= this.
+pub const ROTATION_TOLERANCE: f64 = 1e-6;
+
+/// One relative measurement x~_ij = (t~_ij, R~_ij) of x_i^{-1} x_j with weights (10).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Edge {
+    /// Dense index of the tail pose.
+    pub i: u32,
+    /// Dense index of the head pose.
+    pub j: u32,
+    /// R~_ij, column-major with leading dimension d (only the first d*d entries are used).
+    pub r: [f64; 9],
+    /// t~_ij (only the first d entries are used).
+    pub t: [f64; 3],
+    /// Rotational concentration kappa_ij > 0.
+    pub kappa: f64,
+    /// Translational precision tau_ij > 0.
+    pub tau: f64,
+}
+
+impl Edge {
+    /// An all-zero placeholder for filling caller buffers (not a valid measurement).
+    pub const ZERO: Edge = Edge {
+        i: 0,
+        j: 0,
+        r: [0.0; 9],
+        t: [0.0; 3],
+        kappa: 0.0,
+        tau: 0.0,
+    };
+
+    /// Entry (row, col) of R~_ij for dimension `d`.
+    #[inline]
+    pub fn rot(&self, d: usize, row: usize, col: usize) -> f64 {
+        self.r[col * d + row]
+    }
+}
+
+/// A pose (R, t) in SE(d), the same layout as an edge's measurement.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Pose {
+    /// Rotation, column-major with leading dimension d.
+    pub r: [f64; 9],
+    /// Translation.
+    pub t: [f64; 3],
+}
+
+impl Pose {
+    /// The identity pose.
+    pub const IDENTITY: Pose = Pose {
+        r: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+        t: [0.0; 3],
+    };
+
+    /// Identity for dimension `d` (leading dimension d).
+    pub fn identity(d: usize) -> Pose {
+        let mut r = [0.0; 9];
+        for k in 0..d.min(MAX_D) {
+            r[k * d + k] = 1.0;
+        }
+        Pose { r, t: [0.0; 3] }
+    }
+}
