@@ -67,13 +67,7 @@ impl<'a, 'g> Persistent<'a, 'g> {
         let mut kept = [Req::EMPTY; 3];
         let mut peaks = [Req::EMPTY; 3];
         let mut analyse = |kind, k: usize, arena: &mut Arena<'a>| {
-            let start = arena.in_use();
-            let a = Analysis::new(kind, d, n, edges, arena)?;
-            kept[k] = minus(arena.in_use(), start);
-            // The arena's mark only grows, so this is the analysis' peak or an earlier, higher
-            // one: either way it has fit already.
-            peaks[k] = minus(arena.high_water(), start);
-            Ok::<_, SolveError>(a)
+            measured(kind, graph, arena, &mut kept[k], &mut peaks[k])
         };
         let t = analyse(Kind::Translational, 0, arena)?;
         let holds_rot = opts.preconditioner == Preconditioner::RegularizedCholesky;
@@ -90,25 +84,13 @@ impl<'a, 'g> Persistent<'a, 'g> {
         // Not held: measured once here in a scope, as the verifications will make it.
         let cert_sizes = match &cert {
             Some(c) => c.sizes(),
-            None => in_scope!(arena, |s| {
-                let start = s.in_use();
-                let c = Analysis::new(Kind::Certificate, d, n, edges, &mut s)?;
-                kept[2] = minus(s.in_use(), start);
-                peaks[2] = minus(s.high_water(), start);
-                Ok(c.sizes())
-            })?,
+            None => sizes_in_scope(Kind::Certificate, graph, arena, &mut kept[2], &mut peaks[2])?,
         };
         // Not held (Jacobi or no preconditioner): the chordal initialization analyses L(G~rho) in
         // its own scope; measure that analysis once here so that the fit below is exact.
         let rot_sizes = match &rot {
             Some(r) => r.sizes(),
-            None => in_scope!(arena, |s| {
-                let start = s.in_use();
-                let r = Analysis::new(Kind::Rotational, d, n, edges, &mut s)?;
-                kept[1] = minus(s.in_use(), start);
-                peaks[1] = minus(s.high_water(), start);
-                Ok(r.sizes())
-            })?,
+            None => sizes_in_scope(Kind::Rotational, graph, arena, &mut kept[1], &mut peaks[1])?,
         };
         let sizes = [t.sizes(), rot_sizes, cert_sizes];
         let fp = Footprint::new(d, n, opts, sizes, kept, peaks);
@@ -213,6 +195,38 @@ where
             SolveError::Graph(GraphError::Empty)
         }
         other => other.into(),
+    })
+}
+
+/// The analysis of `kind`, made in `arena`; `kept` receives what it holds there and `peak` the
+/// arena's high-water mark above where it started.
+fn measured<'b>(
+    kind: Kind,
+    graph: &Graph<'_>,
+    arena: &mut Arena<'b>,
+    kept: &mut Req,
+    peak: &mut Req,
+) -> Result<Analysis<'b>, SolveError> {
+    let start = arena.in_use();
+    let a = Analysis::new(kind, graph.d(), graph.n(), graph.edges(), arena)?;
+    *kept = minus(arena.in_use(), start);
+    // The arena's mark only grows, so this is the analysis' peak or an earlier, higher one: either
+    // way it has fit already.
+    *peak = minus(arena.high_water(), start);
+    Ok(a)
+}
+
+/// Measure an analysis that the solve does not hold: made once in a scope of `arena`, as the phase
+/// that needs it will make it, and only its sizes kept.
+fn sizes_in_scope(
+    kind: Kind,
+    graph: &Graph<'_>,
+    arena: &mut Arena<'_>,
+    kept: &mut Req,
+    peak: &mut Req,
+) -> Result<FactorSizes, SolveError> {
+    in_scope!(arena, |s| {
+        Ok(measured(kind, graph, &mut s, kept, peak)?.sizes())
     })
 }
 
