@@ -57,19 +57,9 @@ mod tests {
         let mut rng = SplitMix64::new(5);
         for _ in 0..200 {
             let r = sample_uniform_rotation(&mut rng, 3);
-            let [x, y, z, w] = quaternion_from_rotation(&r);
-            assert!(w >= 0.0);
-            let back = [
-                1.0 - 2.0 * (y * y + z * z),
-                2.0 * (x * y + z * w),
-                2.0 * (x * z - y * w),
-                2.0 * (x * y - z * w),
-                1.0 - 2.0 * (x * x + z * z),
-                2.0 * (y * z + x * w),
-                2.0 * (x * z + y * w),
-                2.0 * (y * z - x * w),
-                1.0 - 2.0 * (x * x + y * y),
-            ];
+            let q = quaternion_from_rotation(&r);
+            assert!(q[3] >= 0.0);
+            let back = noise::rotation_from_quaternion(q);
             for k in 0..9 {
                 assert!((back[k] - r[k]).abs() < 1e-14);
             }

@@ -101,7 +101,11 @@ pub fn sample_uniform_rotation(rng: &mut SplitMix64, d: usize) -> [f64; 9] {
         rng.gaussian(),
     ];
     let norm = libm::sqrt(q.iter().map(|x| x * x).sum::<f64>());
-    let [x, y, z, w] = q.map(|c| c / norm);
+    rotation_from_quaternion(q.map(|c| c / norm))
+}
+
+/// The column-major 3x3 rotation of a unit quaternion (qx, qy, qz, qw).
+pub(super) fn rotation_from_quaternion([x, y, z, w]: [f64; 4]) -> [f64; 9] {
     [
         1.0 - 2.0 * (y * y + z * z),
         2.0 * (x * y + z * w),
