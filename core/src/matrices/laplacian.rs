@@ -124,9 +124,10 @@ pub fn connection_laplacian_product(
     if let Some(()) = with_dim_rank!(d, r, product_dr, edges, y, out) {
         return;
     }
-    match d {
-        2 => return product_fixed::<2>(edges, y, r, out),
-        3 => return product_fixed::<3>(edges, y, r, out),
+    // Rank 1: the power iteration for the preconditioner's regularization.
+    match (d, r) {
+        (2, 1) => return product_dr::<2, 1>(edges, y, out),
+        (3, 1) => return product_dr::<3, 1>(edges, y, out),
         _ => {}
     }
     out.fill(0.0);
@@ -160,54 +161,23 @@ fn edge_product(d: usize, e: &Edge, y: &[f64], r: usize, out: &mut [f64]) {
     }
 }
 
-/// [`connection_laplacian_product`] for d = D known at compile time, on block slices: the same
-/// operations in the same order per entry (bit-identical), without per-entry index arithmetic.
-fn product_fixed<const D: usize>(edges: &[Edge], y: &[f64], r: usize, out: &mut [f64]) {
-    let bs = r * D;
-    out.fill(0.0);
-    for e in edges {
-        let (i, j) = (e.i as usize, e.j as usize);
-        let (yi, yj) = (&y[i * bs..(i + 1) * bs], &y[j * bs..(j + 1) * bs]);
-        // Disjoint output blocks; a self-loop (which a graph never holds) takes the general path.
-        let (oi, oj) = match i.cmp(&j) {
-            core::cmp::Ordering::Less => {
-                let (lo, hi) = out.split_at_mut(j * bs);
-                (&mut lo[i * bs..(i + 1) * bs], &mut hi[..bs])
-            }
-            core::cmp::Ordering::Greater => {
-                let (lo, hi) = out.split_at_mut(i * bs);
-                (&mut hi[..bs], &mut lo[j * bs..(j + 1) * bs])
-            }
-            core::cmp::Ordering::Equal => {
-                edge_product(D, e, y, r, out);
-                continue;
-            }
-        };
-        let k = e.kappa;
-        for a in 0..D {
-            let yia = &yi[a * r..(a + 1) * r];
-            for (((o_i, o_j), &y_i), &y_j) in oi[a * r..(a + 1) * r]
-                .iter_mut()
-                .zip(oj[a * r..(a + 1) * r].iter_mut())
-                .zip(yia)
-                .zip(&yj[a * r..(a + 1) * r])
-            {
-                *o_i += k * y_i;
-                *o_j += k * y_j;
-            }
-            for b in 0..D {
-                let rab = k * e.rot(D, a, b);
-                let yjb = &yj[b * r..(b + 1) * r];
-                let oia = &mut oi[a * r..(a + 1) * r];
-                let ojb = &mut oj[b * r..(b + 1) * r];
-                for (((o_i, o_j), &y_jb), &y_ia) in
-                    oia.iter_mut().zip(ojb.iter_mut()).zip(yjb).zip(yia)
-                {
-                    *o_i -= rab * y_jb;
-                    *o_j -= rab * y_ia;
-                }
-            }
+/// Blocks i and j (of `bs` entries) of `out`, both writable; `None` when i == j.
+fn two_blocks_mut(
+    out: &mut [f64],
+    i: usize,
+    j: usize,
+    bs: usize,
+) -> Option<(&mut [f64], &mut [f64])> {
+    match i.cmp(&j) {
+        core::cmp::Ordering::Less => {
+            let (lo, hi) = out.split_at_mut(j * bs);
+            Some((&mut lo[i * bs..(i + 1) * bs], &mut hi[..bs]))
         }
+        core::cmp::Ordering::Greater => {
+            let (lo, hi) = out.split_at_mut(i * bs);
+            Some((&mut hi[..bs], &mut lo[j * bs..(j + 1) * bs]))
+        }
+        core::cmp::Ordering::Equal => None,
     }
 }
 
@@ -219,19 +189,10 @@ fn product_dr<const D: usize, const R: usize>(edges: &[Edge], y: &[f64], out: &m
     for e in edges {
         let (i, j) = (e.i as usize, e.j as usize);
         let (yi, yj) = (&y[i * bs..(i + 1) * bs], &y[j * bs..(j + 1) * bs]);
-        let (oi, oj) = match i.cmp(&j) {
-            core::cmp::Ordering::Less => {
-                let (lo, hi) = out.split_at_mut(j * bs);
-                (&mut lo[i * bs..(i + 1) * bs], &mut hi[..bs])
-            }
-            core::cmp::Ordering::Greater => {
-                let (lo, hi) = out.split_at_mut(i * bs);
-                (&mut hi[..bs], &mut lo[j * bs..(j + 1) * bs])
-            }
-            core::cmp::Ordering::Equal => {
-                edge_product(D, e, y, R, out);
-                continue;
-            }
+        // Disjoint output blocks; a self-loop (which a graph never holds) takes the general path.
+        let Some((oi, oj)) = two_blocks_mut(out, i, j, bs) else {
+            edge_product(D, e, y, R, out);
+            continue;
         };
         let (yi, yj) = (yi.as_chunks::<R>().0, yj.as_chunks::<R>().0);
         let (oi, oj) = (oi.as_chunks_mut::<R>().0, oj.as_chunks_mut::<R>().0);
