@@ -1378,3 +1378,117 @@ fn nan_row_bounds_make_the_floor_infinite() {
     let floor = sesync_core::certificate::rounding_floor(&mut f, d, n, &edges, &bad, 0.1, 1.0, 0.0);
     assert_eq!(floor, (f64::INFINITY, f64::INFINITY));
 }
+
+/// `Factor::assembly_error_bound` covers the exact assembly error of the certificate matrix: the
+/// floating-point matrix the factorization saw against the same formula in exact arithmetic
+/// (every term an exact product of the f64 inputs), row sums per block of rows; on rings with
+/// chords and random Lambda, in 2D and 3D.
+#[test]
+fn assembly_error_bound_covers_the_exact_assembly_error() {
+    let mut rng = Rng(77);
+    let mut fb = vec![0.0; 3 << 17];
+    for (d, n) in [(2usize, 6usize), (2, 13), (3, 7), (3, 12)] {
+        let mut edges = ring_edges(n, &mut rng);
+        if d == 3 {
+            for e in &mut edges {
+                // A rotation about a random axis (entries with full mantissas).
+                let (a, b) = (3.0 * rng.sym(), 1.5 * rng.sym());
+                let (ca, sa, cb, sb) = (a.cos(), a.sin(), b.cos(), b.sin());
+                e.r = [ca * cb, sa * cb, -sb, -sa, ca, 0.0, ca * sb, sa * sb, cb];
+                e.t[2] = 5.0 * rng.sym();
+            }
+        }
+        // Symmetric Lambda blocks at the scale of the diagonal.
+        let mut lambda = vec![0.0; n * d * d];
+        for k in 0..n {
+            for a in 0..d {
+                for b in 0..=a {
+                    let v = 40.0 * rng.sym();
+                    lambda[k * d * d + a * d + b] = v;
+                    lambda[k * d * d + b * d + a] = v;
+                }
+            }
+        }
+        let eta = 0.3;
+        let mut arena = Arena::new(&mut fb);
+        let mut f = certificate_factor((d, n), &edges, &mut arena);
+        let dim = f.symbolic.perm().len();
+        // The floating-point matrix as assembled (original order).
+        let fp = {
+            let (pos, values) = f.fill_target();
+            sesync_core::matrices::fill_certificate(&pos, d, n, &edges, &lambda, eta, values);
+            DMatrix::from_fn(dim, dim, |r, c| {
+                pos.position(r, c).map_or(0.0, |k| values[k])
+            })
+        };
+        // The exact matrix minus fp, entry by entry (upper triangle; pinned translation 0).
+        let mut err: Vec<Exact> = (0..dim * dim).map(|_| Exact::new()).collect();
+        let mut term = |r: usize, c: usize, factors: &[f64]| {
+            let (r, c) = (r.min(c), r.max(c));
+            err[r * dim + c].add_product(factors);
+        };
+        let rot = |k: usize, a: usize| n + d * k + a;
+        for e in &edges {
+            let (i, j) = (e.i as usize, e.j as usize);
+            for k in [i, j] {
+                if k != 0 {
+                    term(k, k, &[e.tau]);
+                }
+            }
+            if i != 0 && j != 0 {
+                term(i, j, &[-e.tau]);
+            }
+            for a in 0..d {
+                term(rot(i, a), rot(i, a), &[e.kappa]);
+                term(rot(j, a), rot(j, a), &[e.kappa]);
+                for b in 0..d {
+                    term(rot(i, a), rot(j, b), &[-e.kappa, e.r[b * d + a]]);
+                }
+                if i != 0 {
+                    term(i, rot(i, a), &[e.tau, e.t[a]]);
+                }
+                if j != 0 {
+                    term(j, rot(i, a), &[-e.tau, e.t[a]]);
+                }
+                for b in a..d {
+                    term(rot(i, a), rot(i, b), &[e.tau, e.t[a], e.t[b]]);
+                }
+            }
+        }
+        term(0, 0, &[1.0]);
+        for k in 0..n {
+            for a in 0..d {
+                term(rot(k, a), rot(k, a), &[eta]);
+                for b in a..d {
+                    term(rot(k, a), rot(k, b), &[-lambda[k * d * d + b * d + a]]);
+                }
+            }
+        }
+        let mut rows = vec![0.0f64; dim];
+        for r in 0..dim {
+            for c in r..dim {
+                let x = &mut err[r * dim + c];
+                x.add_product(&[-fp[(r, c)]]);
+                let v = x.value().abs();
+                rows[r] += v;
+                if c != r {
+                    rows[c] += v;
+                }
+            }
+        }
+        let want = [
+            rows[..n].iter().cloned().fold(0.0, f64::max),
+            rows[n..].iter().cloned().fold(0.0, f64::max),
+        ];
+        assert!(want[1] > 0.0, "d {d} n {n}: the assembly rounds");
+        let bound = f.assembly_error_bound(d, n, &edges, &lambda, eta);
+        for b in 0..2 {
+            assert!(
+                bound[b] >= want[b],
+                "d {d} n {n}, block {b}: bound {:e} below the exact error {:e}",
+                bound[b],
+                want[b]
+            );
+        }
+    }
+}

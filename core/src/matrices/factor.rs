@@ -282,10 +282,14 @@ impl<'a> Factor<'a> {
     }
 
     /// Bound on ||A_fp - A||_2 for the certificate matrix A assembled in floating point (A_fp):
-    /// entry-wise |error| <= gamma_t sum |terms| (t terms, t <= 2 max degree + 4), and the 2-norm of
-    /// the symmetric error is at most its largest absolute row sum. The terms are summed in the
-    /// factor's storage, so this ends the factorization (the next one refills it). Per block of
-    /// rows: `[translation rows, rotation rows]`.
+    /// entry-wise |error| <= gamma_t sum |terms|, and the 2-norm of the symmetric error is at most
+    /// its largest absolute row sum. t counts the roundings an entry's terms go through: within
+    /// one vertex's rows and columns (translation k, rotation k) at most 2 deg_k + 4 (incident
+    /// edges' terms of up to three factors, Sigma, Lambda, eta, the pin); between two vertices
+    /// only the edges joining them contribute, one product of two factors each, so at most
+    /// min(deg_i, deg_j) + 1. The terms are summed in the factor's storage, so this ends the
+    /// factorization (the next one refills it). Per block of rows: `[translation rows, rotation
+    /// rows]`.
     #[allow(clippy::too_many_arguments)]
     pub fn assembly_error_bound(
         &mut self,
@@ -317,23 +321,32 @@ impl<'a> Factor<'a> {
             self.numeric.l_values(),
             self.numeric.d(),
         );
+        // Row r belongs to vertex k (translation row k, or rotation rows n + d k ..).
+        let vertex = |r: usize| (if r < n { r } else { (r - n) / d }).min(n - 1);
+        let u = f64::EPSILON * 0.5;
+        let gamma = |t: f64| t * u / (1.0 - t * u);
         for col in 0..dim {
-            rs[perm[col] as usize] += diag[col];
+            let (c, kc) = (perm[col] as usize, vertex(perm[col] as usize));
+            rs[c] += gamma(2.0 * deg[kc] + 4.0) * diag[col];
             for k in lp[col] as usize..lp[col + 1] as usize {
-                let row = li[k] as usize;
-                rs[perm[row] as usize] += lx[k];
-                rs[perm[col] as usize] += lx[k];
+                let r = perm[li[k] as usize] as usize;
+                let kr = vertex(r);
+                let t = if kr == kc {
+                    2.0 * deg[kc] + 4.0
+                } else {
+                    deg[kr].min(deg[kc]) + 1.0
+                };
+                let e = gamma(t) * lx[k];
+                rs[r] += e;
+                rs[c] += e;
             }
         }
-        // Row r belongs to vertex k (translation row k, or rotation rows n + d k ..); every entry of
-        // it sums at most 2 deg_k + 4 terms (diagonal: incident edges, Sigma, Lambda, eta, pin).
-        let u = f64::EPSILON * 0.5;
+        // The sums of |terms| and the row sums are themselves rounded (relatively by less than
+        // gamma of their lengths, far below 1e-10 for any row this code can hold).
         let mut worst = [0.0f64; 2];
-        for (r, &sum) in rs.iter().enumerate() {
-            let k = if r < n { r } else { (r - n) / d };
-            let t = 2.0 * deg[k.min(n - 1)] + 4.0;
+        for (r, &bound) in rs.iter().enumerate() {
             let b = usize::from(r >= n);
-            worst[b] = worse(worst[b], t * u / (1.0 - t * u) * sum);
+            worst[b] = worse(worst[b], bound * (1.0 + 1e-10));
         }
         worst
     }
