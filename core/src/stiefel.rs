@@ -50,14 +50,6 @@ pub fn axpy(alpha: f64, x: &[f64], out: &mut [f64]) {
 
 /// sym(Y_i^T X_i) for block i into `out` (d x d column-major): one block of SymBlockDiag_d(Y^T X).
 pub fn sym_block(y: &[f64], x: &[f64], r: usize, d: usize, out: &mut [f64; MAX_D * MAX_D]) {
-    match d {
-        2 => sym_block_fixed::<2>(y, x, r, out),
-        3 => sym_block_fixed::<3>(y, x, r, out),
-        _ => sym_block_general(y, x, r, d, out),
-    }
-}
-
-fn sym_block_general(y: &[f64], x: &[f64], r: usize, d: usize, out: &mut [f64; MAX_D * MAX_D]) {
     for p in 0..d {
         for q in 0..=p {
             let mut a = 0.0;
@@ -69,26 +61,6 @@ fn sym_block_general(y: &[f64], x: &[f64], r: usize, d: usize, out: &mut [f64; M
             let s = 0.5 * (a + b);
             out[q * d + p] = s;
             out[p * d + q] = s;
-        }
-    }
-}
-
-/// [`sym_block`] for d = D known at compile time: the same sums in the same order (bit-identical).
-fn sym_block_fixed<const D: usize>(y: &[f64], x: &[f64], r: usize, out: &mut [f64; MAX_D * MAX_D]) {
-    let (y, x) = (&y[..D * r], &x[..D * r]);
-    for p in 0..D {
-        for q in 0..=p {
-            let mut a = 0.0;
-            let mut b = 0.0;
-            let (yp, yq) = (&y[p * r..(p + 1) * r], &y[q * r..(q + 1) * r]);
-            let (xp, xq) = (&x[p * r..(p + 1) * r], &x[q * r..(q + 1) * r]);
-            for (((&ypk, &xqk), &yqk), &xpk) in yp.iter().zip(xq).zip(yq).zip(xp) {
-                a += ypk * xqk;
-                b += yqk * xpk;
-            }
-            let s = 0.5 * (a + b);
-            out[q * D + p] = s;
-            out[p * D + q] = s;
         }
     }
 }

@@ -148,6 +148,26 @@ impl<'a> NumericCholesky<'a> {
         sym: &SymbolicCholesky<'_>,
         a_values: &[f64],
     ) -> Result<(), SparseError> {
+        self.checked_scatter(sym, a_values)?;
+        self.factor_filled(sym)
+    }
+
+    /// [`Self::factor`] by the up-looking kernel ([`Self::factor_up_looking`]).
+    pub fn factor_by_rows(
+        &mut self,
+        sym: &SymbolicCholesky<'_>,
+        a_values: &[f64],
+    ) -> Result<(), SparseError> {
+        self.checked_scatter(sym, a_values)?;
+        self.factor_up_looking(sym)
+    }
+
+    /// Checks `a_values` against the analysis and copies them into the storage.
+    fn checked_scatter(
+        &mut self,
+        sym: &SymbolicCholesky<'_>,
+        a_values: &[f64],
+    ) -> Result<(), SparseError> {
         self.check_symbolic(sym)?;
         if a_values.len() != sym.nnz_a() {
             return Err(SparseError::ValuesLength {
@@ -158,22 +178,7 @@ impl<'a> NumericCholesky<'a> {
         if !sym.has_map() {
             return Err(SparseError::SymbolicMismatch);
         }
-        self.scatter(sym, a_values)?;
-        self.factor_filled(sym)
-    }
-
-    /// [`Self::factor`] by the up-looking kernel ([`Self::factor_up_looking`]).
-    pub fn factor_by_rows(
-        &mut self,
-        sym: &SymbolicCholesky<'_>,
-        a_values: &[f64],
-    ) -> Result<(), SparseError> {
-        self.check_symbolic(sym)?;
-        if a_values.len() != sym.nnz_a() || !sym.has_map() {
-            return Err(SparseError::SymbolicMismatch);
-        }
-        self.scatter(sym, a_values)?;
-        self.factor_up_looking(sym)
+        self.scatter(sym, a_values)
     }
 
     /// Where to fill A before [`Self::factor_filled`]: its positions in this factor's storage

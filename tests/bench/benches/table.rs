@@ -406,55 +406,38 @@ fn chordal_terms<T: Numeric>(
     VectorX::from_vec(out)
 }
 
-#[factrs::mark]
-impl Residual2 for Chordal3 {
-    type Differ = ForwardProp<Const<12>>;
-    type V1 = SE3;
-    type V2 = SE3;
-    type DimIn = Const<12>;
-    type DimOut = Const<12>;
+/// The factrs residual of one measurement type: Problem 1's terms on (R, t) of its two poses.
+macro_rules! chordal_residual {
+    ($ty:ident, $group:ident, $dof:literal, $d:literal, $xyz:ident) => {
+        #[factrs::mark]
+        impl Residual2 for $ty {
+            type Differ = ForwardProp<Const<$dof>>;
+            type V1 = $group;
+            type V2 = $group;
+            type DimIn = Const<$dof>;
+            type DimOut = Const<$dof>;
 
-    fn residual2<T: Numeric>(&self, v1: SE3<T>, v2: SE3<T>) -> VectorX<T> {
-        let (ri, rj) = (v1.rot().to_matrix(), v2.rot().to_matrix());
-        let (ti, tj) = (v1.xyz(), v2.xyz());
-        chordal_terms(
-            3,
-            |a, b| ri[(a, b)],
-            |a, b| rj[(a, b)],
-            |a| ti[a],
-            |a| tj[a],
-            &self.r,
-            &self.t,
-            self.sqrt_kappa,
-            self.sqrt_tau,
-        )
-    }
+            fn residual2<T: Numeric>(&self, v1: $group<T>, v2: $group<T>) -> VectorX<T> {
+                let (ri, rj) = (v1.rot().to_matrix(), v2.rot().to_matrix());
+                let (ti, tj) = (v1.$xyz(), v2.$xyz());
+                chordal_terms(
+                    $d,
+                    |a, b| ri[(a, b)],
+                    |a, b| rj[(a, b)],
+                    |a| ti[a],
+                    |a| tj[a],
+                    &self.r,
+                    &self.t,
+                    self.sqrt_kappa,
+                    self.sqrt_tau,
+                )
+            }
+        }
+    };
 }
 
-#[factrs::mark]
-impl Residual2 for Chordal2 {
-    type Differ = ForwardProp<Const<6>>;
-    type V1 = SE2;
-    type V2 = SE2;
-    type DimIn = Const<6>;
-    type DimOut = Const<6>;
-
-    fn residual2<T: Numeric>(&self, v1: SE2<T>, v2: SE2<T>) -> VectorX<T> {
-        let (ri, rj) = (v1.rot().to_matrix(), v2.rot().to_matrix());
-        let (ti, tj) = (v1.xy(), v2.xy());
-        chordal_terms(
-            2,
-            |a, b| ri[(a, b)],
-            |a, b| rj[(a, b)],
-            |a| ti[a],
-            |a| tj[a],
-            &self.r,
-            &self.t,
-            self.sqrt_kappa,
-            self.sqrt_tau,
-        )
-    }
-}
+chordal_residual!(Chordal3, SE3, 12, 3, xyz);
+chordal_residual!(Chordal2, SE2, 6, 2, xy);
 
 /// Which residual the factrs graph uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
