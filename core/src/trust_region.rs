@@ -144,24 +144,26 @@ pub struct RtrResult {
     pub iterations: u64,
 }
 
-/// Scratch vectors for [`rtr`]: seven of r * d * n entries and one n*d*d block buffer.
+/// Scratch vectors for [`rtr`]: six of r * d * n entries and one n*d*d block buffer.
 ///
-/// Seven is what the iteration needs at once: the gradient, the step eta and H eta, and tCG's
-/// residual, preconditioned residual, direction and H direction. The candidate point and its
-/// Y Q~ reuse tCG's residual and direction once tCG has returned, and the preconditioned gradient
-/// of the stopping test is tCG's first preconditioned residual.
+/// Six is what the iteration needs at once: the gradient, the step eta and H eta, and tCG's
+/// residual, direction and H direction. tCG's preconditioned residual z lives in the H direction
+/// buffer: z is made after H delta has updated eta, H eta and the residual, and is dead once the
+/// next direction is formed, before the next H delta. The candidate point and its Y Q~ reuse
+/// tCG's residual and direction once tCG has returned, and the preconditioned gradient of the
+/// stopping test is tCG's first preconditioned residual.
 pub struct RtrScratch<'a> {
     grad: &'a mut [f64],
     eta: &'a mut [f64],
     heta: &'a mut [f64],
     res: &'a mut [f64],
-    z: &'a mut [f64],
     delta: &'a mut [f64],
+    /// H delta, and the preconditioned residual z between two products.
     hdelta: &'a mut [f64],
     lambda: &'a mut [f64],
 }
 
-const RTR_VECTORS: usize = 7;
+const RTR_VECTORS: usize = 6;
 
 impl<'a> RtrScratch<'a> {
     /// Memory for rank up to `r_max`.
@@ -181,14 +183,13 @@ impl<'a> RtrScratch<'a> {
             eta: arena.f64s(len)?,
             heta: arena.f64s(len)?,
             res: arena.f64s(len)?,
-            z: arena.f64s(len)?,
             delta: arena.f64s(len)?,
             hdelta: arena.f64s(len)?,
             lambda: arena.f64s(n * d * d)?,
         })
     }
 
-    /// Memory of [`Self::with_lambda`]: the seven vectors alone.
+    /// Memory of [`Self::with_lambda`]: the six vectors alone.
     pub fn vectors_req(r: usize, d: usize, n: usize) -> Req {
         Req::f64s(RTR_VECTORS * r * d * n)
     }
@@ -215,7 +216,6 @@ impl<'a> RtrScratch<'a> {
             eta: arena.f64s(len)?,
             heta: arena.f64s(len)?,
             res: arena.f64s(len)?,
-            z: arena.f64s(len)?,
             delta: arena.f64s(len)?,
             hdelta: arena.f64s(len)?,
             lambda,
@@ -309,12 +309,12 @@ fn tcg<P: Problem>(
     s.eta.fill(0.0);
     s.heta.fill(0.0);
     s.res.copy_from_slice(grad);
-    // s.z holds the preconditioned gradient: the caller computed it for its stopping test.
-    let mut z_r = inner(s.z, s.res);
+    // s.hdelta holds the preconditioned gradient z: the caller computed it for its stopping test.
+    let mut z_r = inner(s.hdelta, s.res);
     let mut d_pd = z_r;
     let mut e_pd = 0.0;
     let mut e_pe = 0.0;
-    for (dl, zv) in s.delta.iter_mut().zip(s.z.iter()) {
+    for (dl, zv) in s.delta.iter_mut().zip(s.hdelta.iter()) {
         *dl = -zv;
     }
     let norm_r0 = libm::sqrt(inner(s.res, s.res));
@@ -354,14 +354,14 @@ fn tcg<P: Problem>(
         if norm_r <= target {
             break;
         }
-        ctx.precon(y, s.res, s.z)?;
-        let z_r_new = inner(s.z, s.res);
+        ctx.precon(y, s.res, s.hdelta)?;
+        let z_r_new = inner(s.hdelta, s.res);
         let beta = z_r_new / z_r;
         z_r = z_r_new;
         if !beta.is_finite() || z_r <= 0.0 {
             break;
         }
-        for (dl, zv) in s.delta.iter_mut().zip(s.z.iter()) {
+        for (dl, zv) in s.delta.iter_mut().zip(s.hdelta.iter()) {
             *dl = -zv + beta * *dl;
         }
         e_pd = beta * (e_pd + alpha * d_pd);
@@ -377,8 +377,8 @@ struct TcgVecs<'s> {
     eta: &'s mut [f64],
     heta: &'s mut [f64],
     res: &'s mut [f64],
-    z: &'s mut [f64],
     delta: &'s mut [f64],
+    /// H delta, and z = P res from the residual's update to the next direction.
     hdelta: &'s mut [f64],
 }
 
@@ -409,7 +409,6 @@ pub fn rtr<P: Problem>(
         eta: &mut scratch.eta[..len],
         heta: &mut scratch.heta[..len],
         res: &mut scratch.res[..len],
-        z: &mut scratch.z[..len],
         delta: &mut scratch.delta[..len],
         hdelta: &mut scratch.hdelta[..len],
     };
@@ -425,8 +424,8 @@ pub fn rtr<P: Problem>(
         if grad_norm < opts.grad_tol {
             break RtrStop::Gradient;
         }
-        ctx.precon(y, grad, vecs.z)?;
-        let pg = libm::sqrt(inner(grad, vecs.z).max(0.0));
+        ctx.precon(y, grad, vecs.hdelta)?;
+        let pg = libm::sqrt(inner(grad, vecs.hdelta).max(0.0));
         if pg < opts.precon_grad_tol {
             break RtrStop::PreconditionedGradient;
         }

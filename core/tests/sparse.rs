@@ -184,14 +184,15 @@ fn check_matrix(m: &Sym, ordering: Ordering<'_>, rng: &mut Rng) {
     let nreq = NumericCholesky::req(&sym);
     let mut fb2 = buffer(nreq);
     let mut arena2 = Arena::new(&mut fb2);
-    let mut num = NumericCholesky::new(&sym, &mut arena2).expect("numeric");
+    let mut num = NumericCholesky::new(&sym, &mut arena2, &mut scratch(sym.n())).expect("numeric");
     assert_eq!(arena2.in_use(), nreq, "req is exact");
-    num.factor(&sym, &v).expect("factor");
+    num.factor(&sym, &v, &mut scratch(sym.n())).expect("factor");
     // The supernodal kernel agrees with the up-looking one (same pivots, other rounding).
     let mut fb3 = buffer(nreq);
     let mut arena3 = Arena::new(&mut fb3);
-    let mut rows = NumericCholesky::new(&sym, &mut arena3).expect("numeric");
-    rows.factor_by_rows(&sym, &v).expect("factor by rows");
+    let mut rows = NumericCholesky::new(&sym, &mut arena3, &mut scratch(sym.n())).expect("numeric");
+    rows.factor_by_rows(&sym, &v, &mut scratch(sym.n()))
+        .expect("factor by rows");
     let scale = rows.d().iter().fold(1.0f64, |m, x| m.max(x.abs()));
     for (p, q) in num.d().iter().zip(rows.d()) {
         assert!((p - q).abs() <= 1e-12 * scale, "pivot {p} vs {q}");
@@ -311,6 +312,11 @@ fn natural_and_given_orders() {
     }
 }
 
+/// Scratch for any factorization or residual of order n.
+fn scratch(n: usize) -> Vec<f64> {
+    vec![0.0; NumericCholesky::residual_scratch_len(n)]
+}
+
 /// Symbolic + numeric storage for one matrix, kept in owned buffers.
 fn with_factor<R>(
     m: &Sym,
@@ -326,7 +332,7 @@ fn with_factor<R>(
     // With the copy of A that the a posteriori residual needs.
     let mut fb2 = buffer(NumericCholesky::req_of(n, sym.nnz_a(), sym.nnz_l(), true));
     let mut arena2 = Arena::new(&mut fb2);
-    let mut num = NumericCholesky::new_keeping_a(&sym, &mut arena2).unwrap();
+    let mut num = NumericCholesky::new_keeping_a(&sym, &mut arena2, &mut scratch(sym.n())).unwrap();
     f(&sym, &mut num, &v)
 }
 
@@ -335,7 +341,7 @@ fn refactor_with_new_values() {
     let mut rng = Rng(4242);
     let m = random_block_spd(&mut rng, 12, 3, 0.25);
     with_factor(&m, Ordering::Amd, |sym, num, v| {
-        num.factor(sym, v).unwrap();
+        num.factor(sym, v, &mut scratch(sym.n())).unwrap();
         let d1: Vec<f64> = num.d().to_vec();
         // Same pattern, new values: scale off-diagonals and shift the diagonal.
         let (cp, ri, _) = m.upper();
@@ -353,14 +359,14 @@ fn refactor_with_new_values() {
                 v2.push(x);
             }
         }
-        num.factor(sym, &v2).unwrap();
+        num.factor(sym, &v2, &mut scratch(sym.n())).unwrap();
         assert_ne!(d1, num.d());
         let pa = permuted(&m2.a, sym.perm());
         let l = dense_l(sym, num);
         let d = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(num.d()));
         assert!(rel(&(&l * d * l.transpose()), &pa) < 1e-10);
         // And back to the first values.
-        num.factor(sym, v).unwrap();
+        num.factor(sym, v, &mut scratch(sym.n())).unwrap();
         assert_eq!(d1, num.d());
     });
 }
@@ -374,11 +380,11 @@ fn compact_analysis_fills_in_place() {
     let n = m.n;
     let (cp, ri, v) = m.upper();
     let reference = with_factor(&m, Ordering::Amd, |sym, num, v| {
-        num.factor(sym, v).unwrap();
+        num.factor(sym, v, &mut scratch(sym.n())).unwrap();
         (num.d().to_vec(), num.l_values().to_vec())
     });
     let req = SymbolicCholesky::persistent_req_of(n, ri.len(), false)
-        .and(SymbolicCholesky::analyze_req(n, ri.len()));
+        .and(SymbolicCholesky::analyze_req_of(n, ri.len(), false));
     assert!(req.idx < SymbolicCholesky::total_req(n, ri.len()).idx);
     let mut fb = buffer(req);
     let mut arena = Arena::new(&mut fb);
@@ -395,9 +401,12 @@ fn compact_analysis_fills_in_place() {
     assert_eq!(sym.nnz_a(), ri.len());
     let mut fb2 = buffer(NumericCholesky::req(&sym));
     let mut arena2 = Arena::new(&mut fb2);
-    let mut num = NumericCholesky::new(&sym, &mut arena2).unwrap();
+    let mut num = NumericCholesky::new(&sym, &mut arena2, &mut scratch(sym.n())).unwrap();
     // Scattering needs the map.
-    assert_eq!(num.factor(&sym, &v), Err(SparseError::SymbolicMismatch));
+    assert_eq!(
+        num.factor(&sym, &v, &mut scratch(sym.n())),
+        Err(SparseError::SymbolicMismatch)
+    );
     // Filled in place into L's storage (the fill slots of L stay zero).
     let (pos, c) = num.fill_target(&sym);
     for j in 0..n {
@@ -419,7 +428,7 @@ fn compact_analysis_fills_in_place() {
         .unwrap();
     assert_eq!(sym.position(missing.0, missing.1), None);
     assert_eq!(sym.position(n, 0), None);
-    num.factor_filled(&sym).unwrap();
+    num.factor_filled(&sym, &mut scratch(sym.n())).unwrap();
     assert_eq!(reference, (num.d().to_vec(), num.l_values().to_vec()));
 }
 
@@ -442,7 +451,7 @@ fn indefinite_reports_column() {
         with_factor(&m, Ordering::Amd, |sym, num, v| {
             let want = dense_fail_column(&m, sym.perm()).expect("indefinite");
             assert_eq!(
-                num.factor(sym, v),
+                num.factor(sym, v, &mut scratch(sym.n())),
                 Err(SparseError::NotPositiveDefinite { column: want })
             );
             assert!(!num.is_factored());
@@ -480,7 +489,7 @@ fn singular_laplacian_reports_column() {
             with_factor(&m, ordering, |sym, num, v| {
                 let want = dense_fail_column(&m, sym.perm()).expect("singular");
                 assert_eq!(
-                    num.factor(sym, v),
+                    num.factor(sym, v, &mut scratch(sym.n())),
                     Err(SparseError::NotPositiveDefinite { column: want })
                 );
             });
@@ -493,7 +502,7 @@ fn singular_laplacian_reports_column() {
     m.set(1, 1, 2.0);
     with_factor(&m, Ordering::Natural, |sym, num, v| {
         assert_eq!(
-            num.factor(sym, v),
+            num.factor(sym, v, &mut scratch(sym.n())),
             Err(SparseError::NotPositiveDefinite { column: 1 })
         );
     });
@@ -509,12 +518,12 @@ fn non_finite_values_are_errors() {
                 let mut w = v.to_vec();
                 w[p] = bad;
                 assert!(matches!(
-                    num.factor(sym, &w),
+                    num.factor(sym, &w, &mut scratch(sym.n())),
                     Err(SparseError::NotPositiveDefinite { .. })
                 ));
             }
         }
-        num.factor(sym, v).unwrap();
+        num.factor(sym, v, &mut scratch(sym.n())).unwrap();
     });
 }
 
@@ -530,9 +539,9 @@ fn zero_diagonal_missing_entry() {
     let sym = SymbolicCholesky::analyze_natural(a, &mut arena).unwrap();
     let mut fb2 = buffer(NumericCholesky::req(&sym));
     let mut arena2 = Arena::new(&mut fb2);
-    let mut num = NumericCholesky::new(&sym, &mut arena2).unwrap();
+    let mut num = NumericCholesky::new(&sym, &mut arena2, &mut scratch(sym.n())).unwrap();
     assert_eq!(
-        num.factor(&sym, &v),
+        num.factor(&sym, &v, &mut scratch(sym.n())),
         Err(SparseError::NotPositiveDefinite { column: 1 })
     );
 }
@@ -547,8 +556,8 @@ fn empty_matrix() {
     assert_eq!(sym.nnz_l(), 0);
     let mut fb2 = buffer(NumericCholesky::req(&sym));
     let mut arena2 = Arena::new(&mut fb2);
-    let mut num = NumericCholesky::new(&sym, &mut arena2).unwrap();
-    num.factor(&sym, &[]).unwrap();
+    let mut num = NumericCholesky::new(&sym, &mut arena2, &mut scratch(sym.n())).unwrap();
+    num.factor(&sym, &[], &mut scratch(sym.n())).unwrap();
     let mut x: [f64; 0] = [];
     num.solve_in_place(&sym, &mut x, 2, &mut []).unwrap();
 }
@@ -579,15 +588,15 @@ fn arena_too_small_is_typed() {
     let mut f2 = vec![0.0; req.buffer_len() - 1];
     let mut arena2 = Arena::new(&mut f2);
     assert!(matches!(
-        NumericCholesky::new(&sym, &mut arena2),
+        NumericCholesky::new(&sym, &mut arena2, &mut scratch(sym.n())),
         Err(SparseError::OutOfMemory { .. })
     ));
     assert_eq!(arena2.in_use(), Req::EMPTY);
     // Solve workspace too small.
     let mut f2 = vec![0.0f64; req.buffer_len()];
     let mut arena2 = Arena::new(&mut f2);
-    let mut num = NumericCholesky::new(&sym, &mut arena2).unwrap();
-    num.factor(&sym, &v).unwrap();
+    let mut num = NumericCholesky::new(&sym, &mut arena2, &mut scratch(sym.n())).unwrap();
+    num.factor(&sym, &v, &mut scratch(sym.n())).unwrap();
     let mut x = vec![1.0; 60];
     let mut w = vec![0.0; 59];
     assert_eq!(
@@ -599,7 +608,7 @@ fn arena_too_small_is_typed() {
     );
     assert!(num.solve_in_place(&sym, &mut x[..59], 2, &mut w).is_err());
     assert_eq!(
-        num.factor(&sym, &v[1..]),
+        num.factor(&sym, &v[1..], &mut scratch(sym.n())),
         Err(SparseError::ValuesLength {
             expected: v.len(),
             found: v.len() - 1
@@ -614,7 +623,10 @@ fn mismatched_symbolic_is_typed() {
     let m2 = random_spd(&mut rng, 11, 0.3);
     with_factor(&m1, Ordering::Amd, |_, num1, v1| {
         with_factor(&m2, Ordering::Amd, |sym2, _, _| {
-            assert_eq!(num1.factor(sym2, v1), Err(SparseError::SymbolicMismatch));
+            assert_eq!(
+                num1.factor(sym2, v1, &mut scratch(sym2.n())),
+                Err(SparseError::SymbolicMismatch)
+            );
         });
     });
 }
@@ -873,7 +885,7 @@ fn larger_random_graphs_exercise_compaction() {
         let info = amd::order(&a, &mut perm, &mut arena).unwrap();
         compactions += info.compactions;
         with_factor(&m, Ordering::Given(&perm), |sym, num, v2| {
-            num.factor(sym, v2).unwrap();
+            num.factor(sym, v2, &mut scratch(sym.n())).unwrap();
             let b: Vec<f64> = (0..2 * n).map(|_| rng.sym()).collect();
             let mut x = b.clone();
             let mut w = vec![0.0; 2 * n];
@@ -1082,9 +1094,8 @@ fn check_residual_rows(
     what: &str,
 ) -> usize {
     let dim = sym.n();
-    let (mut xl, mut rs) = (vec![0.0; dim], vec![0.0; dim]);
-    let (mut seen, mut list) = (vec![0u32; dim], vec![0u32; dim]);
-    num.residual_row_sums(sym, &mut xl, &mut rs, &mut seen, &mut list)
+    let mut rs = vec![0.0; dim];
+    num.residual_row_sums(sym, &mut rs, &mut scratch(dim))
         .unwrap();
     let l = dense_l(sym, num);
     let exact = abs_row_sums(&exact_residual(pap, &l, num.d()));
@@ -1150,7 +1161,7 @@ fn residual_row_sums_match_exact_residual() {
             m
         };
         with_factor(&m, Ordering::Amd, |sym, num, v| {
-            num.factor(sym, v).unwrap();
+            num.factor(sym, v, &mut scratch(sym.n())).unwrap();
             let pap = permuted(&m.a, sym.perm());
             nonzero += check_residual_rows(sym, num, &pap, &format!("{nb} blocks"));
             rows += m.n;
@@ -1180,13 +1191,12 @@ fn without_a_copy_of_a_the_residual_is_a_typed_error_and_the_bound_a_priori() {
             < NumericCholesky::req_of(m.n, sym.nnz_a(), sym.nnz_l(), true).bytes()
     );
     let mut arena2 = Arena::new(&mut fb2);
-    let mut num = NumericCholesky::new(&sym, &mut arena2).unwrap();
-    num.factor(&sym, &v).unwrap();
+    let mut num = NumericCholesky::new(&sym, &mut arena2, &mut scratch(sym.n())).unwrap();
+    num.factor(&sym, &v, &mut scratch(sym.n())).unwrap();
     let dim = m.n;
-    let (mut xl, mut rs) = (vec![0.0; dim], vec![0.0; dim]);
-    let (mut seen, mut list) = (vec![0u32; dim], vec![0u32; dim]);
+    let mut rs = vec![0.0; dim];
     assert_eq!(
-        num.residual_row_sums(&sym, &mut xl, &mut rs, &mut seen, &mut list),
+        num.residual_row_sums(&sym, &mut rs, &mut scratch(dim)),
         Err(SparseError::NoCopyOfA)
     );
     let edges = ring_edges(9, &mut rng);
@@ -1219,7 +1229,7 @@ fn residual_row_sums_see_perturbed_factors() {
     for (nb, p, scale) in [(6usize, 0.4, 1e-3), (15, 0.2, 1e-8), (25, 0.15, 1e-1)] {
         let m = random_block_spd(&mut rng, nb, 3, p);
         with_factor(&m, Ordering::Amd, |sym, num, v| {
-            num.factor(sym, v).unwrap();
+            num.factor(sym, v, &mut scratch(sym.n())).unwrap();
             let (l, d) = num.factor_values_mut();
             for x in l.iter_mut() {
                 *x *= 1.0 + scale * rng.sym();

@@ -167,11 +167,13 @@ fn measure(name: String, pattern: Upper) -> Row {
     let req: Req = NumericCholesky::req(&sym);
     let mut fb2 = vec![0.0f64; req.buffer_len()];
     let mut arena2 = Arena::new(&mut fb2);
-    let mut num = NumericCholesky::new(&sym, &mut arena2).expect("numeric");
+    let mut scratch = vec![0.0; NumericCholesky::scratch_len(sym.n())];
+    let mut num = NumericCholesky::new(&sym, &mut arena2, &mut scratch).expect("numeric");
     let mut t_factor = f64::INFINITY;
     for _ in 0..REPEAT {
         let t = Instant::now();
-        num.factor(&sym, &v).expect("SPD by construction");
+        num.factor(&sym, &v, &mut scratch)
+            .expect("SPD by construction");
         t_factor = t_factor.min(t.elapsed().as_secs_f64());
     }
     let ours = sym.nnz_l() + n;

@@ -89,20 +89,18 @@ impl<'a> Analysis<'a> {
         let symbolic: SymbolicCholesky<'b> = self.symbolic;
         let dim = symbolic.n();
         arena.check(Factor::req(&symbolic, max_rhs, n, keep_a))?;
+        // One scratch for the solves, the rounding bounds and the factorizations (never needed
+        // at the same time): L's pattern is computed in it too.
+        let work = arena.f64s(Factor::work_len(dim, max_rhs, n, keep_a))?;
         let numeric = if keep_a {
-            NumericCholesky::new_keeping_a(&symbolic, arena)?
+            NumericCholesky::new_keeping_a(&symbolic, arena, work)?
         } else {
-            NumericCholesky::new(&symbolic, arena)?
+            NumericCholesky::new(&symbolic, arena, work)?
         };
-        // At least two vectors: the rounding bounds need them (and two index vectors, with the
-        // copy of A, for the a posteriori residual).
-        let work = arena.f64s(Factor::work_len(dim, max_rhs, n))?;
-        let iwork = arena.idx(Factor::iwork_len(dim, keep_a))?;
         Ok(Factor {
             symbolic,
             numeric,
             work,
-            iwork,
             max_rhs,
         })
     }
@@ -124,10 +122,9 @@ pub struct Factor<'a> {
     pub symbolic: SymbolicCholesky<'a>,
     /// Numeric factor, refactored in place.
     pub numeric: NumericCholesky<'a>,
-    /// Solve scratch for up to `max_rhs` right-hand sides.
+    /// Scratch of the solves (up to `max_rhs` right-hand sides), the rounding bounds and every
+    /// factorization ([`NumericCholesky::scratch_len`]).
     work: &'a mut [f64],
-    /// Index scratch of the a posteriori residual (2 dim, or empty without the copy of A).
-    iwork: &'a mut [u32],
     max_rhs: usize,
 }
 
@@ -163,26 +160,24 @@ impl<'a> Factor<'a> {
     pub fn req(sym: &SymbolicCholesky<'_>, max_rhs: usize, n: usize, keep_a: bool) -> Req {
         let dim = sym.n();
         NumericCholesky::req_of(dim, sym.nnz_a(), sym.nnz_l(), keep_a)
-            .and(Req::f64s(Self::work_len(dim, max_rhs, n)))
-            .and(Req::idx(Self::iwork_len(dim, keep_a)))
+            .and(Req::f64s(Self::work_len(dim, max_rhs, n, keep_a)))
     }
 
-    /// Index scratch of a factor of order `dim`: the a posteriori residual's two vectors, when
-    /// the factor keeps the copy of A it needs, else none.
-    pub fn iwork_len(dim: usize, keep_a: bool) -> usize {
-        if keep_a {
-            2 * dim
+    /// Scratch words of a factor of order `dim` for `max_rhs` right-hand sides: the solves',
+    /// two vectors for the rounding bounds, a factorization's, and with the copy of A
+    /// (`keep_a`) the a posteriori residual's beside its row sums.
+    pub fn work_len(dim: usize, max_rhs: usize, n: usize, keep_a: bool) -> usize {
+        let residual = if keep_a {
+            dim + NumericCholesky::residual_scratch_len(dim)
         } else {
             0
-        }
-    }
-
-    /// f64 solve scratch of a factor of order `dim` for `max_rhs` right-hand sides.
-    pub fn work_len(dim: usize, max_rhs: usize, n: usize) -> usize {
+        };
         crate::sparse::solve_req(dim, max_rhs)
             .f64s
             .max(2 * dim)
             .max(dim + n)
+            .max(NumericCholesky::scratch_len(dim))
+            .max(residual)
     }
 
     /// Where to fill the matrix: its positions in the factor's own storage and that storage
@@ -256,18 +251,17 @@ impl<'a> Factor<'a> {
         }
         // A posteriori: the actual residual C - L D L^T, computed in double-double arithmetic
         // (exact up to 8 u^2 |L||D||L^T|). Usually far below the a priori bound.
-        let (xl, rest) = self.work.split_at_mut(n);
-        let (seen, list) = self.iwork.split_at_mut(self.iwork.len() / 2);
+        let (sums, rest) = self.work.split_at_mut(n);
         let mut a_posteriori = [f64::INFINITY; 2];
         let needed = worse(a_priori[0], a_priori[1]) > enough;
         if needed
             && self
                 .numeric
-                .residual_row_sums(&self.symbolic, xl, &mut rest[..n], seen, list)
+                .residual_row_sums(&self.symbolic, sums, rest)
                 .is_ok()
         {
             a_posteriori = [0.0; 2];
-            for (k, &r) in rest[..n].iter().enumerate() {
+            for (k, &r) in sums.iter().enumerate() {
                 let b = block(k);
                 a_posteriori[b] = worse(a_posteriori[b], r);
             }
@@ -353,7 +347,7 @@ impl<'a> Factor<'a> {
 
     /// Numeric factorization of the values filled through [`Factor::fill_target`].
     pub fn factor(&mut self) -> Result<(), SparseError> {
-        self.numeric.factor_filled(&self.symbolic)
+        self.numeric.factor_filled(&self.symbolic, self.work)
     }
 
     /// Solve A X = B in place; `x` is dim x nrhs row-major.

@@ -10,7 +10,7 @@
 //! scratch), so that no translational factor is held beside the certificate factor:
 //! - init: the data matrices, the amplification bound's and the regularization's scratch; then
 //!   the rotational factor (and its analysis, when it is not held) and the chordal rotations;
-//! - optimize(r): data, the preconditioner factor (Cholesky only) and the trust region's 7 r d n
+//! - optimize(r): data, the preconditioner factor (Cholesky only) and the trust region's 6 r d n
 //!   vectors;
 //! - verify(r): Y Q~ (r d n) with data, then (both released) the certificate factor (and its
 //!   analysis, when it is not held);
@@ -133,8 +133,7 @@ impl Footprint {
         let f = self.factors[k];
         let keep_a = k == CERTIFICATE && self.residual_copy;
         NumericCholesky::req_of(f.dim, f.nnz_a, f.nnz_l, keep_a)
-            .and(Req::f64s(Factor::work_len(f.dim, max_rhs, self.n)))
-            .and(Req::idx(Factor::iwork_len(f.dim, keep_a)))
+            .and(Req::f64s(Factor::work_len(f.dim, max_rhs, self.n, keep_a)))
     }
 
     /// Whether the rotational analysis is held for the whole solve (the preconditioner needs it in

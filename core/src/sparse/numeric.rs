@@ -32,16 +32,6 @@ pub struct NumericCholesky<'a> {
     /// A copy of C = P A P^T's values as last factored (entry order of the symbolic's
     /// `permuted_pattern`), or empty when not kept.
     pub(super) a_copy: &'a mut [f64],
-    /// Dense accumulator for one row of L.
-    pub(super) y: &'a mut [f64],
-    /// `mark[i] == k` once node i joined the pattern of row k.
-    pub(super) mark: &'a mut [u32],
-    /// Pattern of the current row, in topological order at `stack[top..]`.
-    pub(super) stack: &'a mut [u32],
-    /// One tree path, before it is pushed on the stack.
-    pub(super) path: &'a mut [u32],
-    /// Next free slot of each column of L during a factorization.
-    pub(super) l_next: &'a mut [u32],
     /// Whether the last [`Self::factor`] succeeded (solves need it).
     pub(super) factored: bool,
 }
@@ -59,29 +49,48 @@ impl<'a> NumericCholesky<'a> {
         Req::f64s(
             nnz_l
                 .saturating_add(copy)
-                .saturating_add(n.saturating_mul(3)),
+                .saturating_add(n.saturating_mul(2)),
         )
-        .and(Req::idx(nnz_l.saturating_add(n.saturating_mul(4))))
+        .and(Req::idx(nnz_l))
     }
 
-    /// Carves the factor's storage and workspaces from `arena` (nothing is allocated later) and
-    /// computes L's pattern.
-    pub fn new(sym: &SymbolicCholesky<'_>, arena: &mut Arena<'a>) -> Result<Self, SparseError> {
-        Self::carve(sym, false, arena)
+    /// f64 words of scratch that a factorization of order n, or L's pattern, needs
+    /// ([`Work`]: one f64 vector and four index vectors). The caller lends it for each call, so
+    /// it can be the same memory as its solve scratch.
+    pub const fn scratch_len(n: usize) -> usize {
+        n.saturating_mul(3)
+    }
+
+    /// f64 words of scratch that [`Self::residual_row_sums`] needs: a factorization's, one more
+    /// f64 vector and two more index vectors.
+    pub const fn residual_scratch_len(n: usize) -> usize {
+        n.saturating_mul(5)
+    }
+
+    /// Carves the factor's storage from `arena` (nothing is allocated later) and computes L's
+    /// pattern, with `scratch` of at least [`Self::scratch_len`] words.
+    pub fn new(
+        sym: &SymbolicCholesky<'_>,
+        arena: &mut Arena<'a>,
+        scratch: &mut [f64],
+    ) -> Result<Self, SparseError> {
+        Self::carve(sym, false, arena, scratch)
     }
 
     /// [`Self::new`], also keeping a copy of A as factored, for [`Self::residual_row_sums`].
     pub fn new_keeping_a(
         sym: &SymbolicCholesky<'_>,
         arena: &mut Arena<'a>,
+        scratch: &mut [f64],
     ) -> Result<Self, SparseError> {
-        Self::carve(sym, true, arena)
+        Self::carve(sym, true, arena, scratch)
     }
 
     fn carve(
         sym: &SymbolicCholesky<'_>,
         keep_a: bool,
         arena: &mut Arena<'a>,
+        scratch: &mut [f64],
     ) -> Result<Self, SparseError> {
         let (n, nnz_a, nnz_l) = (sym.n(), sym.nnz_a(), sym.nnz_l());
         arena.check(Self::req_of(n, nnz_a, nnz_l, keep_a))?;
@@ -91,36 +100,36 @@ impl<'a> NumericCholesky<'a> {
             store: arena.f64s(nnz_l + n)?,
             d_inv: arena.f64s(n)?,
             a_copy: arena.f64s(if keep_a { nnz_a } else { 0 })?,
-            y: arena.f64s(n)?,
-            mark: arena.idx(n)?,
-            stack: arena.idx(n)?,
-            path: arena.idx(n)?,
-            l_next: arena.idx(n)?,
             factored: false,
         };
-        num.symbolic_rows(sym)?;
+        num.symbolic_rows(sym, Work::split(scratch, n)?.0)?;
         Ok(num)
     }
 
     /// L's row indices: row k joins column j for every j in the reach of C[:, k] in the
     /// elimination tree, in increasing k (so every column is sorted).
-    fn symbolic_rows(&mut self, sym: &SymbolicCholesky<'_>) -> Result<(), SparseError> {
+    fn symbolic_rows(
+        &mut self,
+        sym: &SymbolicCholesky<'_>,
+        w: Work<'_>,
+    ) -> Result<(), SparseError> {
         let (c, parent, l_col_ptr) = (sym.permuted_pattern(), sym.parent(), sym.l_col_ptr());
         let n = self.n;
-        self.mark.fill(NONE);
-        self.l_next.copy_from_slice(&l_col_ptr[..n]);
+        let (mark, l_next) = (w.mark, w.l_next);
+        mark.fill(NONE);
+        l_next.copy_from_slice(&l_col_ptr[..n]);
         for k in 0..n {
-            self.mark[k] = k as u32;
+            mark[k] = k as u32;
             for &i in &c.row_idx[c.col_range(k)] {
                 let mut x = i as usize;
-                while self.mark[x] != k as u32 {
-                    self.mark[x] = k as u32;
-                    let slot = self.l_next[x] as usize;
+                while mark[x] != k as u32 {
+                    mark[x] = k as u32;
+                    let slot = l_next[x] as usize;
                     if slot >= l_col_ptr[x + 1] as usize {
                         return Err(SparseError::Internal);
                     }
                     self.l_row_idx[slot] = k as u32;
-                    self.l_next[x] += 1;
+                    l_next[x] += 1;
                     x = parent[x] as usize;
                     if x >= n {
                         return Err(SparseError::Internal);
@@ -147,9 +156,10 @@ impl<'a> NumericCholesky<'a> {
         &mut self,
         sym: &SymbolicCholesky<'_>,
         a_values: &[f64],
+        scratch: &mut [f64],
     ) -> Result<(), SparseError> {
         self.checked_scatter(sym, a_values)?;
-        self.factor_filled(sym)
+        self.factor_filled(sym, scratch)
     }
 
     /// [`Self::factor`] by the up-looking kernel ([`Self::factor_up_looking`]).
@@ -157,9 +167,10 @@ impl<'a> NumericCholesky<'a> {
         &mut self,
         sym: &SymbolicCholesky<'_>,
         a_values: &[f64],
+        scratch: &mut [f64],
     ) -> Result<(), SparseError> {
         self.checked_scatter(sym, a_values)?;
-        self.factor_up_looking(sym)
+        self.factor_up_looking(sym, scratch)
     }
 
     /// Checks `a_values` against the analysis and copies them into the storage.
@@ -203,17 +214,22 @@ impl<'a> NumericCholesky<'a> {
     /// Factors the values filled through [`Self::fill_target`] in place, row by row: the
     /// reference the supernodal [`Self::factor_filled`] is tested against (the same pivots in
     /// exact arithmetic, other rounding).
-    pub fn factor_up_looking(&mut self, sym: &SymbolicCholesky<'_>) -> Result<(), SparseError> {
+    pub fn factor_up_looking(
+        &mut self,
+        sym: &SymbolicCholesky<'_>,
+        scratch: &mut [f64],
+    ) -> Result<(), SparseError> {
         self.check_symbolic(sym)?;
         self.factored = false;
-        self.mark.fill(NONE);
-        self.y.fill(0.0);
+        let mut w = Work::split(scratch, self.n)?.0;
+        w.mark.fill(NONE);
+        w.y.fill(0.0);
         let l_col_ptr = sym.l_col_ptr();
         let nnz_l = self.l_row_idx.len();
-        self.l_next.copy_from_slice(&l_col_ptr[..self.n]);
+        w.l_next.copy_from_slice(&l_col_ptr[..self.n]);
         for k in 0..self.n {
-            let top = self.row_pattern(sym, k, Source::Store)?;
-            let dk = self.eliminate_row(l_col_ptr, k, top)?;
+            let top = self.row_pattern(sym, &mut w, k, Source::Store)?;
+            let dk = self.eliminate_row(&mut w, l_col_ptr, k, top)?;
             self.store[nnz_l + k] = dk;
             if !(dk > 0.0 && dk.is_finite()) {
                 return Err(SparseError::NotPositiveDefinite {
@@ -267,6 +283,7 @@ impl<'a> NumericCholesky<'a> {
     fn row_pattern(
         &mut self,
         sym: &SymbolicCholesky<'_>,
+        w: &mut Work<'_>,
         k: usize,
         from: Source,
     ) -> Result<usize, SparseError> {
@@ -275,8 +292,8 @@ impl<'a> NumericCholesky<'a> {
         let n = self.n;
         let nnz_l = self.l_row_idx.len();
         let mut top = n;
-        self.mark[k] = k as u32;
-        self.y[k] = 0.0;
+        w.mark[k] = k as u32;
+        w.y[k] = 0.0;
         for p in c.col_range(k) {
             let i = c.row_idx[p] as usize;
             let v = match from {
@@ -285,7 +302,7 @@ impl<'a> NumericCholesky<'a> {
                     let slot = if i == k {
                         nnz_l + k
                     } else {
-                        self.l_next[i] as usize
+                        w.l_next[i] as usize
                     };
                     let v = self.store[slot];
                     if let Some(copy) = self.a_copy.get_mut(p) {
@@ -294,13 +311,13 @@ impl<'a> NumericCholesky<'a> {
                     v
                 }
             };
-            self.y[i] += v;
+            w.y[i] += v;
             // Climb the tree from i until the pattern is reached, then push the path.
             let mut len = 0;
             let mut x = i;
-            while self.mark[x] != k as u32 {
-                self.mark[x] = k as u32;
-                self.path[len] = x as u32;
+            while w.mark[x] != k as u32 {
+                w.mark[x] = k as u32;
+                w.path[len] = x as u32;
                 len += 1;
                 x = parent[x] as usize;
                 if x >= n {
@@ -310,7 +327,7 @@ impl<'a> NumericCholesky<'a> {
             while len > 0 {
                 len -= 1;
                 top -= 1;
-                self.stack[top] = self.path[len];
+                w.stack[top] = w.path[len];
             }
         }
         Ok(top)
@@ -319,21 +336,22 @@ impl<'a> NumericCholesky<'a> {
     /// Solves for row k of L over the pattern `stack[top..]`, appends it, returns the pivot D_k.
     fn eliminate_row(
         &mut self,
+        w: &mut Work<'_>,
         l_col_ptr: &[u32],
         k: usize,
         top: usize,
     ) -> Result<f64, SparseError> {
-        let y = &mut *self.y;
+        let y = &mut *w.y;
         let l_row_idx = &*self.l_row_idx;
         let l_values = &mut self.store[..l_row_idx.len()];
         let mut dk = y[k];
         y[k] = 0.0;
-        for &j in &self.stack[top..self.n] {
+        for &j in &w.stack[top..self.n] {
             let j = j as usize;
             let yj = y[j];
             y[j] = 0.0;
             let start = l_col_ptr[j] as usize;
-            let end = self.l_next[j] as usize;
+            let end = w.l_next[j] as usize;
             if end >= l_col_ptr[j + 1] as usize {
                 return Err(SparseError::Internal);
             }
@@ -346,7 +364,7 @@ impl<'a> NumericCholesky<'a> {
                 return Err(SparseError::Internal);
             }
             l_values[end] = lkj;
-            self.l_next[j] += 1;
+            w.l_next[j] += 1;
         }
         Ok(dk)
     }
@@ -395,14 +413,13 @@ impl<'a> NumericCholesky<'a> {
     /// L D L^T with D > 0 is positive semidefinite exactly, so lambda_min(C) >= -max_i row_sums[i]
     /// (Gershgorin for the symmetric R). Products and sums run in double-double arithmetic
     /// (error-free TwoProd/TwoSum), so the computed R is exact up to `8 u^2 (|L||D||L^T|)_ij`; the
-    /// caller adds that term. Scratch: `xl` and `row_sums` of n entries, `seen` of n indices.
+    /// caller adds that term. `row_sums` has n entries; `scratch` at least
+    /// [`Self::residual_scratch_len`] words.
     pub fn residual_row_sums(
         &mut self,
         sym: &SymbolicCholesky<'_>,
-        xl: &mut [f64],
         row_sums: &mut [f64],
-        seen: &mut [u32],
-        list: &mut [u32],
+        scratch: &mut [f64],
     ) -> Result<(), SparseError> {
         self.check_symbolic(sym)?;
         let n = self.n;
@@ -412,48 +429,43 @@ impl<'a> NumericCholesky<'a> {
         if self.a_copy.len() != sym.nnz_a() {
             return Err(SparseError::NoCopyOfA);
         }
-        let shortest = xl.len().min(row_sums.len()).min(seen.len()).min(list.len());
-        if shortest < n {
-            return Err(SparseError::DimensionMismatch {
-                expected: n,
-                found: shortest,
-            });
-        }
-        let (xl, row_sums, seen, list) = (
-            &mut xl[..n],
-            &mut row_sums[..n],
-            &mut seen[..n],
-            &mut list[..n],
-        );
+        let found = row_sums.len();
+        let row_sums = row_sums
+            .get_mut(..n)
+            .ok_or(SparseError::DimensionMismatch { expected: n, found })?;
+        let (mut w, rest) = Work::split(scratch, n)?;
+        let (xl, rest) = split_f64s(rest, n)?;
+        let idx = words_as_indices(rest, 2 * n)?;
+        let (seen, list) = idx.split_at_mut(n);
         xl.fill(0.0);
         row_sums.fill(0.0);
         seen.fill(NONE);
-        self.y.fill(0.0);
-        self.mark.fill(NONE);
+        w.y.fill(0.0);
+        w.mark.fill(NONE);
         let l_col_ptr = sym.l_col_ptr();
         let c = sym.permuted_pattern();
         let nnz_l = self.l_row_idx.len();
         // Replay the up-looking order: when row k is processed, its entry in column j sits at the
         // cursor l_next[j] (rows are appended to each column in increasing order).
-        self.l_next.copy_from_slice(&l_col_ptr[..n]);
+        w.l_next.copy_from_slice(&l_col_ptr[..n]);
         for k in 0..n {
             // row_pattern loads y = C[:, k] (upper part, rows <= k, no duplicates) while finding
             // row k's pattern; negate it so that x = -C[:, k] + (L D L^T)[:, k] accumulates below.
-            let top = self.row_pattern(sym, k, Source::Copy)?;
+            let top = self.row_pattern(sym, &mut w, k, Source::Copy)?;
             let mut touched_top = n;
             for p in c.col_range(k) {
                 let i = c.row_idx[p] as usize;
                 if seen[i] != k as u32 {
                     seen[i] = k as u32;
-                    self.y[i] = -self.y[i];
+                    w.y[i] = -w.y[i];
                     touched_top -= 1;
                     list[touched_top] = i as u32;
                 }
             }
             // x += sum over j in row k of L: L_kj D_j L[:, j] (rows <= k) and L_kj D_j e_j.
             for idx in top..n {
-                let j = self.stack[idx] as usize;
-                let pk = self.l_next[j] as usize;
+                let j = w.stack[idx] as usize;
+                let pk = w.l_next[j] as usize;
                 if pk >= l_col_ptr[j + 1] as usize || self.l_row_idx[pk] as usize != k {
                     return Err(SparseError::Internal);
                 }
@@ -463,22 +475,22 @@ impl<'a> NumericCholesky<'a> {
                     let i = self.l_row_idx[q] as usize;
                     let lij = self.store[q];
                     let (ph, pl) = two_prod(wh, lij);
-                    dd_add(&mut self.y[i], &mut xl[i], ph, pl + wl * lij);
+                    dd_add(&mut w.y[i], &mut xl[i], ph, pl + wl * lij);
                     if seen[i] != k as u32 {
                         seen[i] = k as u32;
                         touched_top -= 1;
                         list[touched_top] = i as u32;
                     }
                 }
-                dd_add(&mut self.y[j], &mut xl[j], wh, wl);
+                dd_add(&mut w.y[j], &mut xl[j], wh, wl);
                 if seen[j] != k as u32 {
                     seen[j] = k as u32;
                     touched_top -= 1;
                     list[touched_top] = j as u32;
                 }
-                self.l_next[j] += 1;
+                w.l_next[j] += 1;
             }
-            dd_add(&mut self.y[k], &mut xl[k], self.store[nnz_l + k], 0.0);
+            dd_add(&mut w.y[k], &mut xl[k], self.store[nnz_l + k], 0.0);
             if seen[k] != k as u32 {
                 seen[k] = k as u32;
                 touched_top -= 1;
@@ -487,12 +499,12 @@ impl<'a> NumericCholesky<'a> {
             // R_ik = -x_i; accumulate |R_ik| into both rows (R is symmetric).
             for idx in touched_top..n {
                 let i = list[idx] as usize;
-                let r = libm::fabs(self.y[i] + xl[i]);
+                let r = libm::fabs(w.y[i] + xl[i]);
                 row_sums[i] += r;
                 if i != k {
                     row_sums[k] += r;
                 }
-                self.y[i] = 0.0;
+                w.y[i] = 0.0;
                 xl[i] = 0.0;
             }
         }
@@ -503,6 +515,68 @@ impl<'a> NumericCholesky<'a> {
     pub(super) fn check_block(&self, len: usize, nrhs: usize) -> Result<(), SparseError> {
         check_len(len, self.n.saturating_mul(nrhs))
     }
+}
+
+/// A factorization's scratch, lent by the caller for one call ([`NumericCholesky::scratch_len`]
+/// words): nothing in it survives the call, so the caller may use the same memory in between.
+pub(super) struct Work<'s> {
+    /// Dense accumulator for one row of L (also the supernodal update's accumulator).
+    pub y: &'s mut [f64],
+    /// `mark[i] == k` once node i joined the pattern of row k.
+    pub mark: &'s mut [u32],
+    /// Pattern of the current row, in topological order at `stack[top..]`.
+    pub stack: &'s mut [u32],
+    /// One tree path, before it is pushed on the stack.
+    pub path: &'s mut [u32],
+    /// Next free slot of each column of L during a factorization.
+    pub l_next: &'s mut [u32],
+}
+
+impl<'s> Work<'s> {
+    /// Cuts the scratch of order n from the front of `scratch`; returns it and the rest.
+    pub fn split(
+        scratch: &'s mut [f64],
+        n: usize,
+    ) -> Result<(Work<'s>, &'s mut [f64]), SparseError> {
+        let (y, rest) = split_f64s(scratch, n)?;
+        let (words, rest) = split_f64s(rest, 2 * n)?;
+        let idx = words_as_indices(words, 4 * n)?;
+        let (mark, idx) = idx.split_at_mut(n);
+        let (stack, idx) = idx.split_at_mut(n);
+        let (path, l_next) = idx.split_at_mut(n);
+        Ok((
+            Work {
+                y,
+                mark,
+                stack,
+                path,
+                l_next,
+            },
+            rest,
+        ))
+    }
+}
+
+/// The first `len` entries of `buf` and the rest, or an error when `buf` is shorter.
+fn split_f64s(buf: &mut [f64], len: usize) -> Result<(&mut [f64], &mut [f64]), SparseError> {
+    if buf.len() < len {
+        return Err(SparseError::DimensionMismatch {
+            expected: len,
+            found: buf.len(),
+        });
+    }
+    Ok(buf.split_at_mut(len))
+}
+
+/// The first `len` 4-byte indices of f64 words (two per word; bytemuck's checked cast, which
+/// cannot fail from f64 to u32: u32's alignment and size divide f64's).
+fn words_as_indices(words: &mut [f64], len: usize) -> Result<&mut [u32], SparseError> {
+    let idx: &mut [u32] = bytemuck::try_cast_slice_mut(words).map_err(|_| SparseError::Internal)?;
+    let found = idx.len();
+    idx.get_mut(..len).ok_or(SparseError::DimensionMismatch {
+        expected: len,
+        found,
+    })
 }
 
 /// Where [`NumericCholesky::row_pattern`] reads C.

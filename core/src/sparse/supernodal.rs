@@ -20,15 +20,21 @@
 //! update in its accumulator. The pivots are those of the same elimination order, so a
 //! non-positive pivot is reported at the same column as by [`NumericCholesky::factor_up_looking`].
 
-use super::numeric::NumericCholesky;
+use super::numeric::{NumericCholesky, Work};
 use super::symbolic::SymbolicCholesky;
 use super::{SparseError, NONE};
 
 impl NumericCholesky<'_> {
     /// Factors the values filled through [`Self::fill_target`] in place, by supernodes.
-    pub fn factor_filled(&mut self, sym: &SymbolicCholesky<'_>) -> Result<(), SparseError> {
+    /// `scratch`: at least [`Self::scratch_len`] words.
+    pub fn factor_filled(
+        &mut self,
+        sym: &SymbolicCholesky<'_>,
+        scratch: &mut [f64],
+    ) -> Result<(), SparseError> {
         self.check_symbolic(sym)?;
         self.factored = false;
+        let w = Work::split(scratch, self.n)?.0;
         if !self.a_copy.is_empty() {
             self.copy_filled_a(sym)?;
         }
@@ -51,11 +57,11 @@ impl NumericCholesky<'_> {
         let store = &mut *self.store;
         // Lists of supernodes by the column of their next row (heads by column, links and row
         // cursors by a supernode's first column), and J's relative row map.
-        let head = &mut *self.l_next;
-        let next = &mut *self.stack;
-        let cursor = &mut *self.path;
-        let rel = &mut *self.mark;
-        let t = &mut *self.y;
+        let head = w.l_next;
+        let next = w.stack;
+        let cursor = w.path;
+        let rel = w.mark;
+        let t = w.y;
         head.fill(NONE);
         let mut f = 0;
         while f < n {

@@ -51,7 +51,14 @@ const fn permute_req(n: usize, nnz: usize) -> Req {
 impl<'a> SymbolicCholesky<'a> {
     /// Scratch (returned after [`Self::analyze`]) for order n with `nnz_upper` stored entries.
     pub const fn analyze_req(n: usize, nnz_upper: usize) -> Req {
-        let amd = amd::order_req(n, nnz_upper);
+        Self::analyze_req_of(n, nnz_upper, true)
+    }
+
+    /// [`Self::analyze_req`] for an analysis with or without the entry map: the ordering borrows
+    /// the persistent arrays it does not write (all but `perm`) before taking from the arena.
+    pub const fn analyze_req_of(n: usize, nnz_upper: usize, keep_map: bool) -> Req {
+        let loan = Self::persistent_req_of(n, nnz_upper, keep_map).idx - n;
+        let amd = amd::order_req_lending(n, nnz_upper, loan);
         amd.or(permute_req(n, nnz_upper)).or(etree::req(n))
     }
 
@@ -183,13 +190,11 @@ impl<'a> SymbolicCholesky<'a> {
 pub struct SymbolicSlots<'a> {
     n: usize,
     nnz: usize,
+    keep_map: bool,
     perm: &'a mut [u32],
-    iperm: &'a mut [u32],
-    c_col_ptr: &'a mut [u32],
-    c_row_idx: &'a mut [u32],
-    a_to_c: &'a mut [u32],
-    parent: &'a mut [u32],
-    l_col_ptr: &'a mut [u32],
+    /// iperm, C's pointers and rows, the map, parent and L's pointers, in that order: lent to
+    /// the ordering, which does not need them yet.
+    rest: &'a mut [u32],
 }
 
 impl<'a> SymbolicSlots<'a> {
@@ -202,16 +207,13 @@ impl<'a> SymbolicSlots<'a> {
         arena: &mut Arena<'a>,
     ) -> Result<Self, SparseError> {
         arena.check(SymbolicCholesky::persistent_req_of(n, nnz, keep_map))?;
+        let rest_len = SymbolicCholesky::persistent_req_of(n, nnz, keep_map).idx - n;
         Ok(SymbolicSlots {
             n,
             nnz,
+            keep_map,
             perm: arena.idx(n)?,
-            iperm: arena.idx(n)?,
-            c_col_ptr: arena.idx(n + 1)?,
-            c_row_idx: arena.idx(nnz)?,
-            a_to_c: arena.idx(if keep_map { nnz } else { 0 })?,
-            parent: arena.idx(n)?,
-            l_col_ptr: arena.idx(n + 1)?,
+            rest: arena.idx(rest_len)?,
         })
     }
 
@@ -231,18 +233,16 @@ impl<'a> SymbolicSlots<'a> {
             });
         }
         let SymbolicSlots {
+            nnz,
+            keep_map,
             perm,
-            iperm,
-            c_col_ptr,
-            c_row_idx,
-            a_to_c,
-            parent,
-            l_col_ptr,
+            rest,
             ..
         } = self;
         match ordering {
             Ordering::Amd => {
-                amd::order(&a, perm, scratch)?;
+                amd::order_lending(&a, perm, rest, scratch)?;
+                rest.fill(0);
             }
             Ordering::Natural => {
                 for (k, p) in perm.iter_mut().enumerate() {
@@ -254,6 +254,11 @@ impl<'a> SymbolicSlots<'a> {
                 perm.copy_from_slice(p)
             }
         }
+        let (iperm, rest) = rest.split_at_mut(n);
+        let (c_col_ptr, rest) = rest.split_at_mut(n + 1);
+        let (c_row_idx, rest) = rest.split_at_mut(nnz);
+        let (a_to_c, rest) = rest.split_at_mut(if keep_map { nnz } else { 0 });
+        let (parent, l_col_ptr) = rest.split_at_mut(n);
         invert_perm(perm, iperm)?;
         super::scoped(scratch, |s| {
             permute_upper(&a, iperm, c_col_ptr, c_row_idx, a_to_c, s)

@@ -41,11 +41,33 @@ const fn iw_len(n: usize, nnz_upper: usize) -> usize {
 
 /// Index scratch for [`order`] on an n x n upper pattern with `nnz_upper` entries.
 pub const fn order_req(n: usize, nnz_upper: usize) -> Req {
-    Req::idx(
-        iw_len(n, nnz_upper)
-            .saturating_add(N_ARRAYS.saturating_mul(n))
-            .saturating_add(1),
-    )
+    order_req_lending(n, nnz_upper, 0)
+}
+
+/// Index scratch for [`order_lending`] with a loan of `loan` indices: the arrays are taken from
+/// the loan while they fit ([`Carver`]: the n-arrays first, in order, then `iw`), the others
+/// from the arena.
+pub const fn order_req_lending(n: usize, nnz_upper: usize, loan: usize) -> Req {
+    let mut left = loan;
+    let mut arena = 0usize;
+    let mut k = 0;
+    while k <= N_ARRAYS {
+        // N_ARRAYS arrays of n, then iw.
+        let len = if k == 0 {
+            n.saturating_add(1)
+        } else if k < N_ARRAYS {
+            n
+        } else {
+            iw_len(n, nnz_upper)
+        };
+        if len <= left {
+            left -= len;
+        } else {
+            arena = arena.saturating_add(len);
+        }
+        k += 1;
+    }
+    Req::idx(arena)
 }
 
 /// What the ordering run did, for diagnostics and tests.
@@ -59,6 +81,17 @@ pub struct Info {
 
 /// Fill-reducing order of the matrix with upper triangle `a`; `perm[k]` is pivot k's original index.
 pub fn order(a: &CscRef<'_>, perm: &mut [u32], arena: &mut Arena<'_>) -> Result<Info, SparseError> {
+    order_lending(a, perm, &mut [], arena)
+}
+
+/// [`order`], with `loan` (memory the caller has carved but not yet uses) taken as scratch
+/// before the arena ([`order_req_lending`]). The loan's contents are lost.
+pub fn order_lending(
+    a: &CscRef<'_>,
+    perm: &mut [u32],
+    loan: &mut [u32],
+    arena: &mut Arena<'_>,
+) -> Result<Info, SparseError> {
     a.validate_upper()?;
     let n = a.ncols;
     super::csc::check_len(perm.len(), n)?;
@@ -69,37 +102,76 @@ pub fn order(a: &CscRef<'_>, perm: &mut [u32], arena: &mut Arena<'_>) -> Result<
     if iwlen > u32::MAX as usize {
         return Err(SparseError::TooLarge { n, nnz: a.nnz() });
     }
-    arena.check(order_req(n, a.nnz()))?;
-    super::scoped(arena, |s| run(a, perm, iwlen, s))
+    arena.check(order_req_lending(n, a.nnz(), loan.len()))?;
+    super::scoped(arena, |s| {
+        let mut c = Carver { loan, arena: s };
+        run(a, perm, iwlen, &mut c)
+    })
+}
+
+/// Takes each array from the loan while it fits, else from the arena (zeroed either way).
+struct Carver<'l, 'x, 'a> {
+    loan: &'l mut [u32],
+    arena: &'x mut Arena<'a>,
+}
+
+impl<'l, 'a: 'l> Carver<'l, '_, 'a> {
+    fn idx(&mut self, len: usize) -> Result<&'l mut [u32], SparseError> {
+        if len <= self.loan.len() {
+            let (head, rest) = core::mem::take(&mut self.loan).split_at_mut(len);
+            self.loan = rest;
+            head.fill(0);
+            Ok(head)
+        } else {
+            Ok(self.arena.idx(len)?)
+        }
+    }
 }
 
 /// Allocates the quotient graph, eliminates every node, and writes the order.
-fn run(
+fn run<'l, 'a: 'l>(
     a: &CscRef<'_>,
     perm: &mut [u32],
     iwlen: usize,
-    s: &mut Arena<'_>,
+    s: &mut Carver<'l, '_, 'a>,
 ) -> Result<Info, SparseError> {
     let n = a.ncols;
+    // The order of [`order_req_lending`]: the n-arrays, then iw.
+    let head = s.idx(n + 1)?;
+    let pe = s.idx(n)?;
+    let len = s.idx(n)?;
+    let elen = s.idx(n)?;
+    let nv = s.idx(n)?;
+    let degree = s.idx(n)?;
+    let w = s.idx(n)?;
+    let kind = s.idx(n)?;
+    let next = s.idx(n)?;
+    let last = s.idx(n)?;
+    let hhead = s.idx(n)?;
+    let hnext = s.idx(n)?;
+    let hval = s.idx(n)?;
+    let mnext = s.idx(n)?;
+    let mtail = s.idx(n)?;
+    let iw = s.idx(iwlen)?;
     let mut g = Graph {
         n,
-        iw: s.idx(iwlen)?,
+        iw,
         pfree: 0,
-        pe: s.idx(n)?,
-        len: s.idx(n)?,
-        elen: s.idx(n)?,
-        nv: s.idx(n)?,
-        degree: s.idx(n)?,
-        w: s.idx(n)?,
-        kind: s.idx(n)?,
-        head: s.idx(n + 1)?,
-        next: s.idx(n)?,
-        last: s.idx(n)?,
-        hhead: s.idx(n)?,
-        hnext: s.idx(n)?,
-        hval: s.idx(n)?,
-        mnext: s.idx(n)?,
-        mtail: s.idx(n)?,
+        pe,
+        len,
+        elen,
+        nv,
+        degree,
+        w,
+        kind,
+        head,
+        next,
+        last,
+        hhead,
+        hnext,
+        hval,
+        mnext,
+        mtail,
         wflg: 1,
         lemax: 0,
         nel: 0,
