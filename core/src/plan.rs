@@ -166,7 +166,7 @@ impl Plan {
         plan.peak_phase = fp.peak_phase(opts.r_max);
         plan.factors = core::array::from_fn(|k| FactorPlan {
             sizes: fp.factors[k],
-            analysis: Analysis::kept_req(fp.factors[k].dim, fp.factors[k].nnz_a),
+            analysis: fp.kept[k],
             numeric: fp.factor_req(k, 1),
         });
         let used = s.high_water();
@@ -191,22 +191,9 @@ fn plan_connected(
     let mut sizes = [FactorSizes::default(); 3];
     let kinds = [Kind::Translational, Kind::Rotational, Kind::Certificate];
     for (k, kind) in kinds.into_iter().enumerate() {
-        // Each analysis alone, in a fresh scope: what it keeps and its peak above its start.
-        let mut s = scratch.scope();
-        let start = s.in_use();
-        let a = Analysis::new(kind, d, n, edges, &mut s)?;
-        kept[k] = minus(s.in_use(), start);
-        peaks[k] = minus(s.high_water(), start);
-        sizes[k] = a.sizes();
-        let used = s.high_water();
-        scratch.absorb(used);
+        // Each analysis alone, measured without keeping it (L's rows are walked, not written).
+        let keep = opts.keeps_pattern(kind);
+        (sizes[k], kept[k], peaks[k]) = Analysis::measure(kind, d, n, edges, keep, scratch)?;
     }
     Ok(Footprint::new(d, n, opts, sizes, kept, peaks))
-}
-
-fn minus(a: Req, b: Req) -> Req {
-    Req {
-        f64s: a.f64s.saturating_sub(b.f64s),
-        idx: a.idx.saturating_sub(b.idx),
-    }
 }

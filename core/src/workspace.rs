@@ -51,6 +51,14 @@ impl Req {
     }
     /// One or the other (memory reused between phases): the one with more bytes (the first of
     /// equals), since both kinds share the arena's one buffer.
+    /// What `self` holds beyond `other`, per kind (saturating at zero).
+    pub const fn minus(self, other: Req) -> Req {
+        Req {
+            f64s: self.f64s.saturating_sub(other.f64s),
+            idx: self.idx.saturating_sub(other.idx),
+        }
+    }
+
     pub const fn or(self, other: Req) -> Req {
         if other.bytes() > self.bytes() {
             other

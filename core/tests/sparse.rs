@@ -3,7 +3,7 @@
 use nalgebra::DMatrix;
 use sesync_core::error::Buffer;
 use sesync_core::sparse::{
-    amd, etree, permute_rows, solve_req, unpermute_rows, CscRef, NumericCholesky, Ordering,
+    amd, etree, permute_rows, solve_req, unpermute_rows, CscRef, Kept, NumericCholesky, Ordering,
     SparseError, SymbolicCholesky, SymbolicSlots, NONE,
 };
 use sesync_core::workspace::{Arena, Req};
@@ -122,6 +122,14 @@ fn buffer(req: Req) -> Vec<f64> {
     vec![0.0; req.buffer_len()]
 }
 
+/// What a full analysis of `a` in `ordering` needs: [`SymbolicCholesky::total_req`] and L's rows.
+fn analysis_req(a: CscRef<'_>, ordering: Ordering<'_>) -> Req {
+    let total = SymbolicCholesky::total_req(a.ncols, a.nnz());
+    let mut fb = buffer(total);
+    let nnz_l = SymbolicCholesky::nnz_l_of(a, ordering, &mut Arena::new(&mut fb)).unwrap_or(0);
+    total.and(Req::idx(nnz_l))
+}
+
 /// P A P^T as a dense matrix.
 fn permuted(a: &DMatrix<f64>, perm: &[u32]) -> DMatrix<f64> {
     let n = perm.len();
@@ -135,7 +143,7 @@ fn dense_l(sym: &SymbolicCholesky<'_>, num: &NumericCholesky<'_>) -> DMatrix<f64
     let lp = sym.l_col_ptr();
     for j in 0..n {
         for p in lp[j] as usize..lp[j + 1] as usize {
-            l[(num.l_row_idx()[p] as usize, j)] = num.l_values()[p];
+            l[(sym.l_row_idx()[p] as usize, j)] = num.l_values()[p];
         }
     }
     l
@@ -172,25 +180,25 @@ fn check_matrix(m: &Sym, ordering: Ordering<'_>, rng: &mut Rng) {
     let n = m.n;
     let (cp, ri, v) = m.upper();
     let a = CscRef::new(n, n, &cp, &ri, &v);
-    let total = SymbolicCholesky::total_req(n, ri.len());
-    let mut fb = buffer(total.and(Req::f64s(0)));
+    let total = analysis_req(a, ordering);
+    let mut fb = buffer(total);
     let mut arena = Arena::new(&mut fb);
     let sym = SymbolicCholesky::analyze_with(a, ordering, &mut arena).expect("analyze");
     assert!(arena.high_water().bytes() <= total.bytes());
     assert_eq!(
         arena.in_use(),
-        SymbolicCholesky::persistent_req(n, ri.len())
+        SymbolicCholesky::persistent_req(n, ri.len()).and(Req::idx(sym.nnz_l()))
     );
     let nreq = NumericCholesky::req(&sym);
     let mut fb2 = buffer(nreq);
     let mut arena2 = Arena::new(&mut fb2);
-    let mut num = NumericCholesky::new(&sym, &mut arena2, &mut scratch(sym.n())).expect("numeric");
+    let mut num = NumericCholesky::new(&sym, &mut arena2).expect("numeric");
     assert_eq!(arena2.in_use(), nreq, "req is exact");
     num.factor(&sym, &v, &mut scratch(sym.n())).expect("factor");
     // The supernodal kernel agrees with the up-looking one (same pivots, other rounding).
     let mut fb3 = buffer(nreq);
     let mut arena3 = Arena::new(&mut fb3);
-    let mut rows = NumericCholesky::new(&sym, &mut arena3, &mut scratch(sym.n())).expect("numeric");
+    let mut rows = NumericCholesky::new(&sym, &mut arena3).expect("numeric");
     rows.factor_by_rows(&sym, &v, &mut scratch(sym.n()))
         .expect("factor by rows");
     let scale = rows.d().iter().fold(1.0f64, |m, x| m.max(x.abs()));
@@ -326,13 +334,13 @@ fn with_factor<R>(
     let n = m.n;
     let (cp, ri, v) = m.upper();
     let a = CscRef::new(n, n, &cp, &ri, &v);
-    let mut fb = buffer(SymbolicCholesky::total_req(n, ri.len()));
+    let mut fb = buffer(analysis_req(a, ordering));
     let mut arena = Arena::new(&mut fb);
     let sym = SymbolicCholesky::analyze_with(a, ordering, &mut arena).unwrap();
     // With the copy of A that the a posteriori residual needs.
     let mut fb2 = buffer(NumericCholesky::req_of(n, sym.nnz_a(), sym.nnz_l(), true));
     let mut arena2 = Arena::new(&mut fb2);
-    let mut num = NumericCholesky::new_keeping_a(&sym, &mut arena2, &mut scratch(sym.n())).unwrap();
+    let mut num = NumericCholesky::new_keeping_a(&sym, &mut arena2).unwrap();
     f(&sym, &mut num, &v)
 }
 
@@ -371,8 +379,9 @@ fn refactor_with_new_values() {
     });
 }
 
-/// An analysis without A's pattern kept (slots carved first, A built in a scope that is released):
-/// filling C in place through `position` gives the same factor, bit for bit, as scattering A.
+/// A compact analysis (neither C's pattern nor the map kept; slots carved first, A built in
+/// scopes that are released): filling L's storage through its positions gives the same factor,
+/// bit for bit, as scattering A into a full analysis' factor.
 #[test]
 fn compact_analysis_fills_in_place() {
     let mut rng = Rng(77);
@@ -383,25 +392,37 @@ fn compact_analysis_fills_in_place() {
         num.factor(sym, v, &mut scratch(sym.n())).unwrap();
         (num.d().to_vec(), num.l_values().to_vec())
     });
-    let req = SymbolicCholesky::persistent_req_of(n, ri.len(), false)
-        .and(SymbolicCholesky::analyze_req_of(n, ri.len(), false));
-    assert!(req.idx < SymbolicCholesky::total_req(n, ri.len()).idx);
+    let nnz_l = reference.1.len();
+    let req = SymbolicCholesky::persistent_req_of(n, ri.len(), Kept::Compact)
+        .and(Req::idx(nnz_l))
+        .and(SymbolicCholesky::analyze_req_of(n, ri.len(), Kept::Compact));
+    assert!(req.idx < SymbolicCholesky::total_req(n, ri.len()).idx + nnz_l);
     let mut fb = buffer(req);
     let mut arena = Arena::new(&mut fb);
-    let slots = SymbolicSlots::carve(n, ri.len(), false, &mut arena).unwrap();
+    let slots = SymbolicSlots::carve(n, ri.len(), Kept::Compact, &mut arena).unwrap();
+    let a = CscRef::new(n, n, &cp, &ri, &v);
+    let tree = {
+        let mut scope = arena.scope();
+        slots.analyze(a, Ordering::Amd, &mut scope).unwrap()
+    };
+    assert_eq!(tree.nnz_l(), nnz_l);
+    let rows = arena.idx(nnz_l).unwrap();
     let kept = arena.in_use();
     let sym = {
         let mut scope = arena.scope();
-        let a = CscRef::new(n, n, &cp, &ri, &v);
-        slots.analyze(a, Ordering::Amd, &mut scope).unwrap()
+        tree.finish(a, rows, &mut scope).unwrap()
     };
-    // Nothing of the analysis' scratch stays behind, and the map is not there.
+    // Nothing of the analysis' scratch stays behind, and neither C nor the map is there.
     assert_eq!(arena.in_use(), kept);
-    assert!(!sym.has_map());
+    assert_eq!(
+        kept,
+        SymbolicCholesky::persistent_req_of(n, ri.len(), Kept::Compact).and(Req::idx(nnz_l))
+    );
+    assert!(!sym.has_map() && !sym.has_pattern() && sym.permuted_pattern().is_none());
     assert_eq!(sym.nnz_a(), ri.len());
     let mut fb2 = buffer(NumericCholesky::req(&sym));
     let mut arena2 = Arena::new(&mut fb2);
-    let mut num = NumericCholesky::new(&sym, &mut arena2, &mut scratch(sym.n())).unwrap();
+    let mut num = NumericCholesky::new(&sym, &mut arena2).unwrap();
     // Scattering needs the map.
     assert_eq!(
         num.factor(&sym, &v, &mut scratch(sym.n())),
@@ -413,10 +434,7 @@ fn compact_analysis_fills_in_place() {
         for p in cp[j] as usize..cp[j + 1] as usize {
             let q = pos.position(ri[p] as usize, j).unwrap();
             assert_eq!(pos.position(j, ri[p] as usize), Some(q), "either triangle");
-            assert!(
-                sym.position(ri[p] as usize, j).is_some(),
-                "in C's pattern too"
-            );
+            assert_eq!(sym.position(ri[p] as usize, j), None, "no C to find it in");
             c[q] = v[p];
         }
     }
@@ -534,12 +552,12 @@ fn zero_diagonal_missing_entry() {
     let ri = [0u32, 0];
     let v = [1.0, 0.5];
     let a = CscRef::new(2, 2, &cp, &ri, &v);
-    let mut fb = buffer(SymbolicCholesky::total_req(2, 2));
+    let mut fb = buffer(analysis_req(a, Ordering::Natural));
     let mut arena = Arena::new(&mut fb);
     let sym = SymbolicCholesky::analyze_natural(a, &mut arena).unwrap();
     let mut fb2 = buffer(NumericCholesky::req(&sym));
     let mut arena2 = Arena::new(&mut fb2);
-    let mut num = NumericCholesky::new(&sym, &mut arena2, &mut scratch(sym.n())).unwrap();
+    let mut num = NumericCholesky::new(&sym, &mut arena2).unwrap();
     assert_eq!(
         num.factor(&sym, &v, &mut scratch(sym.n())),
         Err(SparseError::NotPositiveDefinite { column: 1 })
@@ -556,7 +574,7 @@ fn empty_matrix() {
     assert_eq!(sym.nnz_l(), 0);
     let mut fb2 = buffer(NumericCholesky::req(&sym));
     let mut arena2 = Arena::new(&mut fb2);
-    let mut num = NumericCholesky::new(&sym, &mut arena2, &mut scratch(sym.n())).unwrap();
+    let mut num = NumericCholesky::new(&sym, &mut arena2).unwrap();
     num.factor(&sym, &[], &mut scratch(sym.n())).unwrap();
     let mut x: [f64; 0] = [];
     num.solve_in_place(&sym, &mut x, 2, &mut []).unwrap();
@@ -569,6 +587,7 @@ fn arena_too_small_is_typed() {
     let (cp, ri, v) = m.upper();
     let a = CscRef::new(30, 30, &cp, &ri, &v);
     let total = SymbolicCholesky::total_req(30, ri.len());
+    let full = analysis_req(a, Ordering::Amd);
     // One f64 (two indices) short of what the analysis needs.
     let mut fb = vec![0.0; total.buffer_len() - 1];
     let mut arena = Arena::new(&mut fb);
@@ -581,21 +600,21 @@ fn arena_too_small_is_typed() {
     ));
     // Nothing was carved by the failed call.
     assert_eq!(arena.in_use(), Req::EMPTY);
-    let mut fb = vec![0.0; total.buffer_len()];
+    let mut fb = vec![0.0; full.buffer_len()];
     let mut arena = Arena::new(&mut fb);
     let sym = SymbolicCholesky::analyze(a, &mut arena).unwrap();
     let req = NumericCholesky::req(&sym);
     let mut f2 = vec![0.0; req.buffer_len() - 1];
     let mut arena2 = Arena::new(&mut f2);
     assert!(matches!(
-        NumericCholesky::new(&sym, &mut arena2, &mut scratch(sym.n())),
+        NumericCholesky::new(&sym, &mut arena2),
         Err(SparseError::OutOfMemory { .. })
     ));
     assert_eq!(arena2.in_use(), Req::EMPTY);
     // Solve workspace too small.
     let mut f2 = vec![0.0f64; req.buffer_len()];
     let mut arena2 = Arena::new(&mut f2);
-    let mut num = NumericCholesky::new(&sym, &mut arena2, &mut scratch(sym.n())).unwrap();
+    let mut num = NumericCholesky::new(&sym, &mut arena2).unwrap();
     num.factor(&sym, &v, &mut scratch(sym.n())).unwrap();
     let mut x = vec![1.0; 60];
     let mut w = vec![0.0; 59];
@@ -750,7 +769,7 @@ fn etree_and_counts_match_brute_force() {
                     assert_eq!((lp[j + 1] - lp[j]) as usize, count);
                 }
                 // The permuted pattern is a valid upper pattern and the entry map is a bijection.
-                let c = sym.permuted_pattern();
+                let c = sym.permuted_pattern().unwrap();
                 c.validate_upper().unwrap();
                 let mut hit = vec![false; sym.nnz_a()];
                 for &q in sym.a_to_c() {
@@ -814,7 +833,7 @@ fn amd_is_a_permutation_and_reduces_arrow_fill() {
     sorted.sort();
     assert_eq!(sorted, (0..n as u32).collect::<Vec<_>>());
     assert_eq!(perm[n - 1], 0, "hub last");
-    let mut fb = buffer(SymbolicCholesky::total_req(n, ri.len()));
+    let mut fb = buffer(analysis_req(a, Ordering::Amd));
     let mut arena = Arena::new(&mut fb);
     let sym = SymbolicCholesky::analyze(a, &mut arena).unwrap();
     assert_eq!(sym.nnz_l(), n - 1);
@@ -839,10 +858,10 @@ fn amd_on_grids_is_sane() {
             cp.push(ri.len() as u32);
         }
         let a = CscRef::pattern(n, &cp, &ri);
-        let mut fb = buffer(SymbolicCholesky::total_req(n, ri.len()));
+        let mut fb = buffer(analysis_req(a, Ordering::Amd));
         let mut arena = Arena::new(&mut fb);
         let amd = SymbolicCholesky::analyze(a, &mut arena).unwrap();
-        let mut fb2 = buffer(SymbolicCholesky::total_req(n, ri.len()));
+        let mut fb2 = buffer(analysis_req(a, Ordering::Natural));
         let mut arena = Arena::new(&mut fb2);
         let nat = SymbolicCholesky::analyze_natural(a, &mut arena).unwrap();
         let (fa, fnat) = (amd.nnz_l(), nat.nnz_l());
@@ -899,7 +918,7 @@ fn larger_random_graphs_exercise_compaction() {
                 .fold(0.0, f64::max);
             assert!(err < 1e-10, "residual {err}");
             // The analysis' own AMD run gives the same order (deterministic).
-            let mut fb2 = buffer(SymbolicCholesky::total_req(n, v.len()));
+            let mut fb2 = buffer(analysis_req(a, Ordering::Amd));
             let mut arena2 = Arena::new(&mut fb2);
             let s2 = SymbolicCholesky::analyze(a, &mut arena2).unwrap();
             assert_eq!(s2.perm(), &perm[..]);
@@ -1182,7 +1201,7 @@ fn without_a_copy_of_a_the_residual_is_a_typed_error_and_the_bound_a_priori() {
     let m = random_block_spd(&mut rng, 6, 3, 0.4);
     let (cp, ri, v) = m.upper();
     let a = CscRef::new(m.n, m.n, &cp, &ri, &v);
-    let mut fb = buffer(SymbolicCholesky::total_req(m.n, ri.len()));
+    let mut fb = buffer(analysis_req(a, Ordering::Amd));
     let mut arena = Arena::new(&mut fb);
     let sym = SymbolicCholesky::analyze(a, &mut arena).unwrap();
     let mut fb2 = buffer(NumericCholesky::req(&sym));
@@ -1191,7 +1210,7 @@ fn without_a_copy_of_a_the_residual_is_a_typed_error_and_the_bound_a_priori() {
             < NumericCholesky::req_of(m.n, sym.nnz_a(), sym.nnz_l(), true).bytes()
     );
     let mut arena2 = Arena::new(&mut fb2);
-    let mut num = NumericCholesky::new(&sym, &mut arena2, &mut scratch(sym.n())).unwrap();
+    let mut num = NumericCholesky::new(&sym, &mut arena2).unwrap();
     num.factor(&sym, &v, &mut scratch(sym.n())).unwrap();
     let dim = m.n;
     let mut rs = vec![0.0; dim];
@@ -1207,6 +1226,7 @@ fn without_a_copy_of_a_the_residual_is_a_typed_error_and_the_bound_a_priori() {
         2,
         9,
         &edges,
+        true,
         &mut arena3,
     )
     .unwrap();
@@ -1279,7 +1299,7 @@ fn certificate_factor<'a>(
 ) -> sesync_core::matrices::Factor<'a> {
     use sesync_core::matrices::{Analysis, Kind};
     let analysis =
-        Analysis::new(Kind::Certificate, d, n, edges, arena).expect("arena large enough");
+        Analysis::new(Kind::Certificate, d, n, edges, true, arena).expect("arena large enough");
     analysis
         .factor_with(1, n, true, arena)
         .expect("arena large enough")

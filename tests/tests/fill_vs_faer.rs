@@ -12,7 +12,7 @@ use faer::sparse::linalg::cholesky::{
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Par, Side};
-use sesync_core::sparse::{CscRef, NumericCholesky, SymbolicCholesky};
+use sesync_core::sparse::{CscRef, NumericCholesky, Ordering, SymbolicCholesky};
 use sesync_core::workspace::{Arena, Req};
 use sesync_tests::{datasets_dir, g2o_files, skip_unless_ci};
 
@@ -149,7 +149,13 @@ fn measure(name: String, pattern: Upper) -> Row {
     let (n, cp, ri, v) = pattern.finish();
     let a = CscRef::new(n, n, &cp, &ri, &v);
 
-    let total = SymbolicCholesky::total_req(n, ri.len());
+    let total = {
+        let t = SymbolicCholesky::total_req(n, ri.len());
+        let mut fb = vec![0.0f64; t.buffer_len()];
+        let nnz_l = SymbolicCholesky::nnz_l_of(a, Ordering::Amd, &mut Arena::new(&mut fb))
+            .expect("analyze");
+        t.and(Req::idx(nnz_l))
+    };
     let mut fb = vec![0.0f64; total.buffer_len()];
     let mut arena = Arena::new(&mut fb);
     // Best of a few runs (the first one also pays for page faults in fresh buffers).
@@ -168,7 +174,7 @@ fn measure(name: String, pattern: Upper) -> Row {
     let mut fb2 = vec![0.0f64; req.buffer_len()];
     let mut arena2 = Arena::new(&mut fb2);
     let mut scratch = vec![0.0; NumericCholesky::scratch_len(sym.n())];
-    let mut num = NumericCholesky::new(&sym, &mut arena2, &mut scratch).expect("numeric");
+    let mut num = NumericCholesky::new(&sym, &mut arena2).expect("numeric");
     let mut t_factor = f64::INFINITY;
     for _ in 0..REPEAT {
         let t = Instant::now();

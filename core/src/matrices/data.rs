@@ -35,7 +35,7 @@ impl<'a, 'g> DataMatrices<'a, 'g> {
         arena: &mut Arena<'a>,
     ) -> Result<Self, MatrixError> {
         let (d, n, edges) = (graph.d(), graph.n(), graph.edges());
-        let analysis = Analysis::new(Kind::Translational, d, n, edges, arena)?;
+        let analysis = Analysis::new(Kind::Translational, d, n, edges, false, arena)?;
         Self::from_analysis(graph, &analysis, r_max, arena)
     }
 

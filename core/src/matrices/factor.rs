@@ -6,7 +6,8 @@ use super::pattern::{build_pattern, kind_dim, Kind};
 use super::MatrixError;
 use crate::graph::Edge;
 use crate::sparse::{
-    LPositions, NumericCholesky, Ordering, SparseError, SymbolicCholesky, SymbolicSlots,
+    Kept, LPositions, NumericCholesky, Ordering, SparseError, SymbolicCholesky, SymbolicSlots,
+    SymbolicTree,
 };
 use crate::workspace::{Arena, Req};
 
@@ -23,14 +24,76 @@ pub struct Analysis<'a> {
 }
 
 impl<'a> Analysis<'a> {
-    /// Analyse the pattern of `kind` (AMD ordering); only the analysis stays in `arena`.
+    /// Analyse the pattern of `kind` (AMD ordering); only the analysis stays in `arena`. It
+    /// keeps C's pattern only when `keep_pattern` (a factor that keeps a copy of A needs it);
+    /// otherwise the pattern is built twice in scratch, for the tree and for L's rows.
     pub fn new(
         kind: Kind,
         d: usize,
         n: usize,
         edges: &[Edge],
+        keep_pattern: bool,
         arena: &mut Arena<'a>,
     ) -> Result<Self, MatrixError> {
+        let tree = Self::tree(kind, d, n, edges, keep_pattern, arena)?;
+        let rows = arena.idx(tree.nnz_l())?;
+        let symbolic = {
+            let mut s = arena.scope();
+            let pattern = build_pattern(kind, d, n, edges, &mut s)?;
+            let sym = tree.finish(pattern.with_values(&[]), rows, &mut s);
+            let peak = s.high_water();
+            arena.absorb(peak);
+            sym?
+        };
+        Ok(Analysis { kind, symbolic })
+    }
+
+    /// What [`Analysis::new`] would keep in `arena` and its high-water mark there (above what
+    /// was in use), and the sizes, without keeping anything: L's rows are walked, not written, so
+    /// a plan's scratch needs no room for them.
+    pub fn measure(
+        kind: Kind,
+        d: usize,
+        n: usize,
+        edges: &[Edge],
+        keep_pattern: bool,
+        arena: &mut Arena<'_>,
+    ) -> Result<(FactorSizes, Req, Req), MatrixError> {
+        let mut s = arena.scope();
+        let start = s.in_use();
+        let tree = Self::tree(kind, d, n, edges, keep_pattern, &mut s)?;
+        let before_rows = s.in_use();
+        let rows = Req::idx(tree.nnz_l());
+        let mut peak = s.high_water();
+        {
+            let mut s2 = s.scope();
+            let pattern = build_pattern(kind, d, n, edges, &mut s2)?;
+            tree.dry_finish(pattern.with_values(&[]), &mut s2)?;
+            let above = s2.high_water().minus(before_rows);
+            peak = peak.or(before_rows.and(rows).and(above));
+        }
+        let sizes = FactorSizes {
+            dim: kind_dim(kind, d, n),
+            nnz_a: tree.nnz_a(),
+            nnz_l: tree.nnz_l(),
+        };
+        let kept = before_rows.minus(start).and(rows);
+        let peak = peak.minus(start);
+        let used = s.high_water();
+        arena.absorb(used);
+        Ok((sizes, kept, peak))
+    }
+
+    /// The order, tree and L's column pointers of `kind` ([`SymbolicSlots::analyze`]), kept in
+    /// `arena`; A's pattern is built (twice: to count, then to analyse) in scopes.
+    fn tree<'b>(
+        kind: Kind,
+        d: usize,
+        n: usize,
+        edges: &[Edge],
+        keep_pattern: bool,
+        arena: &mut Arena<'b>,
+    ) -> Result<SymbolicTree<'b>, MatrixError> {
         let nnz = {
             let mut s = arena.scope();
             let nnz = build_pattern(kind, d, n, edges, &mut s)?.nnz();
@@ -39,21 +102,29 @@ impl<'a> Analysis<'a> {
             nnz
         };
         let dim = kind_dim(kind, d, n);
-        let slots = SymbolicSlots::carve(dim, nnz, false, arena)?;
-        let symbolic = {
-            let mut s = arena.scope();
-            let pattern = build_pattern(kind, d, n, edges, &mut s)?;
-            let sym = slots.analyze(pattern.with_values(&[]), Ordering::Amd, &mut s);
-            let peak = s.high_water();
-            arena.absorb(peak);
-            sym?
+        let kept = if keep_pattern {
+            Kept::Pattern
+        } else {
+            Kept::Compact
         };
-        Ok(Analysis { kind, symbolic })
+        let slots = SymbolicSlots::carve(dim, nnz, kept, arena)?;
+        let mut s = arena.scope();
+        let pattern = build_pattern(kind, d, n, edges, &mut s)?;
+        let tree = slots.analyze(pattern.with_values(&[]), Ordering::Amd, &mut s);
+        let peak = s.high_water();
+        arena.absorb(peak);
+        Ok(tree?)
     }
 
-    /// What [`Analysis::new`] keeps, for an analysis of order `dim` with `nnz_a` entries.
-    pub fn kept_req(dim: usize, nnz_a: usize) -> Req {
-        SymbolicCholesky::persistent_req_of(dim, nnz_a, false)
+    /// What [`Analysis::new`] keeps, for an analysis of order `dim` with `nnz_a` entries of A
+    /// and `nnz_l` of L.
+    pub fn kept_req(dim: usize, nnz_a: usize, nnz_l: usize, keep_pattern: bool) -> Req {
+        let kept = if keep_pattern {
+            Kept::Pattern
+        } else {
+            Kept::Compact
+        };
+        SymbolicCholesky::persistent_req_of(dim, nnz_a, kept).and(Req::idx(nnz_l))
     }
 
     /// Memory of [`Analysis::factor`] with `max_rhs` right-hand sides (`n` poses).
@@ -90,13 +161,13 @@ impl<'a> Analysis<'a> {
         let dim = symbolic.n();
         arena.check(Factor::req(&symbolic, max_rhs, n, keep_a))?;
         // One scratch for the solves, the rounding bounds and the factorizations (never needed
-        // at the same time): L's pattern is computed in it too.
-        let work = arena.f64s(Factor::work_len(dim, max_rhs, n, keep_a))?;
+        // at the same time).
         let numeric = if keep_a {
-            NumericCholesky::new_keeping_a(&symbolic, arena, work)?
+            NumericCholesky::new_keeping_a(&symbolic, arena)?
         } else {
-            NumericCholesky::new(&symbolic, arena, work)?
+            NumericCholesky::new(&symbolic, arena)?
         };
+        let work = arena.f64s(Factor::work_len(dim, max_rhs, n, keep_a))?;
         Ok(Factor {
             symbolic,
             numeric,
@@ -151,7 +222,7 @@ impl<'a> Factor<'a> {
         max_rhs: usize,
         arena: &mut Arena<'a>,
     ) -> Result<Self, MatrixError> {
-        let analysis = Analysis::new(kind, d, n, edges, arena)?;
+        let analysis = Analysis::new(kind, d, n, edges, false, arena)?;
         Ok(analysis.factor(max_rhs, n, arena)?)
     }
 
@@ -204,7 +275,7 @@ impl<'a> Factor<'a> {
     pub fn backward_error_bound(&mut self, split: usize, enough: f64) -> [f64; 2] {
         let lp = self.symbolic.l_col_ptr();
         let (li, lx, dv) = (
-            self.numeric.l_row_idx(),
+            self.symbolic.l_row_idx(),
             self.numeric.l_values(),
             self.numeric.d(),
         );
@@ -311,7 +382,7 @@ impl<'a> Factor<'a> {
         rs.fill(0.0);
         let (lp, perm) = (sym.l_col_ptr(), sym.perm());
         let (li, lx, diag) = (
-            self.numeric.l_row_idx(),
+            self.symbolic.l_row_idx(),
             self.numeric.l_values(),
             self.numeric.d(),
         );

@@ -107,6 +107,12 @@ impl Options {
         }
     }
 
+    /// Whether the analysis of `kind` keeps C's pattern: only the certificate's, and only for
+    /// the copy of A that the a posteriori residual reads ([`Options::residual_copy`]).
+    pub fn keeps_pattern(&self, kind: crate::matrices::Kind) -> bool {
+        kind == crate::matrices::Kind::Certificate && self.residual_copy
+    }
+
     /// The suboptimality gap within which an estimate of cost `cost` counts as certified.
     pub fn allowed_gap(&self, cost: f64) -> f64 {
         (self.gap_tol * libm::fabs(cost)).max(self.gap_abs_tol)

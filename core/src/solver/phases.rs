@@ -176,7 +176,7 @@ impl<'a, 'g> Phases<'_, 'a, 'g> {
             let analysis = match cert {
                 Some(a) => &*a,
                 None => {
-                    here = Analysis::new(Kind::Certificate, d, n, edges, &mut s)?;
+                    here = Analysis::new(Kind::Certificate, d, n, edges, keep_a, &mut s)?;
                     &here
                 }
             };

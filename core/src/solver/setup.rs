@@ -67,7 +67,7 @@ impl<'a, 'g> Persistent<'a, 'g> {
         let mut kept = [Req::EMPTY; 3];
         let mut peaks = [Req::EMPTY; 3];
         let mut analyse = |kind, k: usize, arena: &mut Arena<'a>| {
-            measured(kind, graph, arena, &mut kept[k], &mut peaks[k])
+            measured(kind, graph, opts, arena, &mut kept[k], &mut peaks[k])
         };
         let t = analyse(Kind::Translational, 0, arena)?;
         let holds_rot = opts.preconditioner == Preconditioner::RegularizedCholesky;
@@ -84,13 +84,27 @@ impl<'a, 'g> Persistent<'a, 'g> {
         // Not held: measured once here in a scope, as the verifications will make it.
         let cert_sizes = match &cert {
             Some(c) => c.sizes(),
-            None => sizes_in_scope(Kind::Certificate, graph, arena, &mut kept[2], &mut peaks[2])?,
+            None => sizes_in_scope(
+                Kind::Certificate,
+                graph,
+                opts,
+                arena,
+                &mut kept[2],
+                &mut peaks[2],
+            )?,
         };
         // Not held (Jacobi or no preconditioner): the chordal initialization analyses L(G~rho) in
         // its own scope; measure that analysis once here so that the fit below is exact.
         let rot_sizes = match &rot {
             Some(r) => r.sizes(),
-            None => sizes_in_scope(Kind::Rotational, graph, arena, &mut kept[1], &mut peaks[1])?,
+            None => sizes_in_scope(
+                Kind::Rotational,
+                graph,
+                opts,
+                arena,
+                &mut kept[1],
+                &mut peaks[1],
+            )?,
         };
         let sizes = [t.sizes(), rot_sizes, cert_sizes];
         let fp = Footprint::new(d, n, opts, sizes, kept, peaks);
@@ -155,7 +169,7 @@ impl<'a, 'g> Persistent<'a, 'g> {
                     let analysis = match rot {
                         Some(a) => a,
                         None => {
-                            here = Analysis::new(Kind::Rotational, d, n, edges, &mut s)?;
+                            here = Analysis::new(Kind::Rotational, d, n, edges, false, &mut s)?;
                             &here
                         }
                     };
@@ -203,16 +217,18 @@ where
 fn measured<'b>(
     kind: Kind,
     graph: &Graph<'_>,
+    opts: &Options,
     arena: &mut Arena<'b>,
     kept: &mut Req,
     peak: &mut Req,
 ) -> Result<Analysis<'b>, SolveError> {
     let start = arena.in_use();
-    let a = Analysis::new(kind, graph.d(), graph.n(), graph.edges(), arena)?;
-    *kept = minus(arena.in_use(), start);
+    let (d, n, edges) = (graph.d(), graph.n(), graph.edges());
+    let a = Analysis::new(kind, d, n, edges, opts.keeps_pattern(kind), arena)?;
+    *kept = arena.in_use().minus(start);
     // The arena's mark only grows, so this is the analysis' peak or an earlier, higher one: either
     // way it has fit already.
-    *peak = minus(arena.high_water(), start);
+    *peak = arena.high_water().minus(start);
     Ok(a)
 }
 
@@ -221,20 +237,14 @@ fn measured<'b>(
 fn sizes_in_scope(
     kind: Kind,
     graph: &Graph<'_>,
+    opts: &Options,
     arena: &mut Arena<'_>,
     kept: &mut Req,
     peak: &mut Req,
 ) -> Result<FactorSizes, SolveError> {
     in_scope!(arena, |s| {
-        Ok(measured(kind, graph, &mut s, kept, peak)?.sizes())
+        Ok(measured(kind, graph, opts, &mut s, kept, peak)?.sizes())
     })
-}
-
-fn minus(a: Req, b: Req) -> Req {
-    Req {
-        f64s: a.f64s.saturating_sub(b.f64s),
-        idx: a.idx.saturating_sub(b.idx),
-    }
 }
 
 /// The typed error for a `need` that `avail` does not hold (the first buffer that is short).

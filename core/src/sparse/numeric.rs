@@ -21,9 +21,6 @@ use crate::workspace::{Arena, Req};
 pub struct NumericCholesky<'a> {
     /// Matrix order.
     pub(super) n: usize,
-    /// Row indices of L's strictly lower part, columns as in the symbolic `l_col_ptr` (sorted,
-    /// computed once by [`Self::new`]).
-    pub(super) l_row_idx: &'a mut [u32],
     /// Values of L's strictly lower part (nnz_l), then the pivots D in factor (permuted) order (n).
     /// Before a factorization: A's entries at the same places ([`Self::fill_target`]).
     pub(super) store: &'a mut [f64],
@@ -51,7 +48,6 @@ impl<'a> NumericCholesky<'a> {
                 .saturating_add(copy)
                 .saturating_add(n.saturating_mul(2)),
         )
-        .and(Req::idx(nnz_l))
     }
 
     /// f64 words of scratch that a factorization of order n, or L's pattern, needs
@@ -67,83 +63,45 @@ impl<'a> NumericCholesky<'a> {
         n.saturating_mul(5)
     }
 
-    /// Carves the factor's storage from `arena` (nothing is allocated later) and computes L's
-    /// pattern, with `scratch` of at least [`Self::scratch_len`] words.
-    pub fn new(
-        sym: &SymbolicCholesky<'_>,
-        arena: &mut Arena<'a>,
-        scratch: &mut [f64],
-    ) -> Result<Self, SparseError> {
-        Self::carve(sym, false, arena, scratch)
+    /// Carves the factor's storage from `arena` (nothing is allocated later; L's pattern is the
+    /// analysis').
+    pub fn new(sym: &SymbolicCholesky<'_>, arena: &mut Arena<'a>) -> Result<Self, SparseError> {
+        Self::carve(sym, false, arena)
     }
 
-    /// [`Self::new`], also keeping a copy of A as factored, for [`Self::residual_row_sums`].
+    /// [`Self::new`], also keeping a copy of A as factored, for [`Self::residual_row_sums`]
+    /// (which reads it in C's entry order: the analysis must keep C's pattern).
     pub fn new_keeping_a(
         sym: &SymbolicCholesky<'_>,
         arena: &mut Arena<'a>,
-        scratch: &mut [f64],
     ) -> Result<Self, SparseError> {
-        Self::carve(sym, true, arena, scratch)
+        if !sym.has_pattern() {
+            return Err(SparseError::SymbolicMismatch);
+        }
+        Self::carve(sym, true, arena)
     }
 
     fn carve(
         sym: &SymbolicCholesky<'_>,
         keep_a: bool,
         arena: &mut Arena<'a>,
-        scratch: &mut [f64],
     ) -> Result<Self, SparseError> {
         let (n, nnz_a, nnz_l) = (sym.n(), sym.nnz_a(), sym.nnz_l());
         arena.check(Self::req_of(n, nnz_a, nnz_l, keep_a))?;
-        let mut num = NumericCholesky {
+        let num = NumericCholesky {
             n,
-            l_row_idx: arena.idx(nnz_l)?,
             store: arena.f64s(nnz_l + n)?,
             d_inv: arena.f64s(n)?,
             a_copy: arena.f64s(if keep_a { nnz_a } else { 0 })?,
             factored: false,
         };
-        num.symbolic_rows(sym, Work::split(scratch, n)?.0)?;
         Ok(num)
-    }
-
-    /// L's row indices: row k joins column j for every j in the reach of C[:, k] in the
-    /// elimination tree, in increasing k (so every column is sorted).
-    fn symbolic_rows(
-        &mut self,
-        sym: &SymbolicCholesky<'_>,
-        w: Work<'_>,
-    ) -> Result<(), SparseError> {
-        let (c, parent, l_col_ptr) = (sym.permuted_pattern(), sym.parent(), sym.l_col_ptr());
-        let n = self.n;
-        let (mark, l_next) = (w.mark, w.l_next);
-        mark.fill(NONE);
-        l_next.copy_from_slice(&l_col_ptr[..n]);
-        for k in 0..n {
-            mark[k] = k as u32;
-            for &i in &c.row_idx[c.col_range(k)] {
-                let mut x = i as usize;
-                while mark[x] != k as u32 {
-                    mark[x] = k as u32;
-                    let slot = l_next[x] as usize;
-                    if slot >= l_col_ptr[x + 1] as usize {
-                        return Err(SparseError::Internal);
-                    }
-                    self.l_row_idx[slot] = k as u32;
-                    l_next[x] += 1;
-                    x = parent[x] as usize;
-                    if x >= n {
-                        return Err(SparseError::Internal);
-                    }
-                }
-            }
-        }
-        Ok(())
     }
 
     /// Errors unless this factor was made for `sym`'s shape.
     pub(super) fn check_symbolic(&self, sym: &SymbolicCholesky<'_>) -> Result<(), SparseError> {
         if sym.n() != self.n
-            || sym.nnz_l() != self.l_row_idx.len()
+            || sym.nnz_l() != self.nnz_l()
             || !(self.a_copy.is_empty() || sym.nnz_a() == self.a_copy.len())
         {
             return Err(SparseError::SymbolicMismatch);
@@ -204,8 +162,8 @@ impl<'a> NumericCholesky<'a> {
             LPositions {
                 iperm: sym.iperm(),
                 l_col_ptr: sym.l_col_ptr(),
-                l_row_idx: self.l_row_idx,
-                nnz_l: self.l_row_idx.len(),
+                l_row_idx: sym.l_row_idx(),
+                nnz_l: sym.nnz_l(),
             },
             self.store,
         )
@@ -225,11 +183,11 @@ impl<'a> NumericCholesky<'a> {
         w.mark.fill(NONE);
         w.y.fill(0.0);
         let l_col_ptr = sym.l_col_ptr();
-        let nnz_l = self.l_row_idx.len();
+        let nnz_l = self.nnz_l();
         w.l_next.copy_from_slice(&l_col_ptr[..self.n]);
         for k in 0..self.n {
             let top = self.row_pattern(sym, &mut w, k, Source::Store)?;
-            let dk = self.eliminate_row(&mut w, l_col_ptr, k, top)?;
+            let dk = self.eliminate_row(sym, &mut w, l_col_ptr, k, top)?;
             self.store[nnz_l + k] = dk;
             if !(dk > 0.0 && dk.is_finite()) {
                 return Err(SparseError::NotPositiveDefinite {
@@ -244,12 +202,14 @@ impl<'a> NumericCholesky<'a> {
 
     /// Copies the filled values of C = P A P^T to `a_copy`, in C's entry order.
     pub(super) fn copy_filled_a(&mut self, sym: &SymbolicCholesky<'_>) -> Result<(), SparseError> {
-        let c = sym.permuted_pattern();
+        let c = sym
+            .permuted_pattern()
+            .ok_or(SparseError::SymbolicMismatch)?;
         for k in 0..self.n {
             for p in c.col_range(k) {
                 let i = *c.row_idx.get(p).ok_or(SparseError::Internal)? as usize;
                 // C is upper (i <= k): the entry is L(k, i), or D_k.
-                let slot = lower_position(sym.l_col_ptr(), self.l_row_idx, k, i)
+                let slot = lower_position(sym.l_col_ptr(), sym.l_row_idx(), k, i)
                     .ok_or(SparseError::Internal)?;
                 *self.a_copy.get_mut(p).ok_or(SparseError::Internal)? = self.store[slot];
             }
@@ -260,7 +220,9 @@ impl<'a> NumericCholesky<'a> {
     /// Copies A's values (entry order of the analysed A) to their places in the storage.
     fn scatter(&mut self, sym: &SymbolicCholesky<'_>, a_values: &[f64]) -> Result<(), SparseError> {
         self.store.fill(0.0);
-        let c = sym.permuted_pattern();
+        let c = sym
+            .permuted_pattern()
+            .ok_or(SparseError::SymbolicMismatch)?;
         for (&q, &v) in sym.a_to_c().iter().zip(a_values) {
             let q = q as usize;
             // The column of C's entry q, then its place in L (or D).
@@ -270,7 +232,7 @@ impl<'a> NumericCholesky<'a> {
                 .saturating_sub(1);
             let row = c.row_idx.get(q).ok_or(SparseError::Internal)?;
             // C is upper (row <= col): the entry is L(col, row), in column `row` of L.
-            let pos = lower_position(sym.l_col_ptr(), self.l_row_idx, col, *row as usize)
+            let pos = lower_position(sym.l_col_ptr(), sym.l_row_idx(), col, *row as usize)
                 .ok_or(SparseError::Internal)?;
             self.store[pos] = v;
         }
@@ -287,10 +249,12 @@ impl<'a> NumericCholesky<'a> {
         k: usize,
         from: Source,
     ) -> Result<usize, SparseError> {
-        let c = sym.permuted_pattern();
+        let c = sym
+            .permuted_pattern()
+            .ok_or(SparseError::SymbolicMismatch)?;
         let parent = sym.parent();
         let n = self.n;
-        let nnz_l = self.l_row_idx.len();
+        let nnz_l = self.nnz_l();
         let mut top = n;
         w.mark[k] = k as u32;
         w.y[k] = 0.0;
@@ -336,13 +300,14 @@ impl<'a> NumericCholesky<'a> {
     /// Solves for row k of L over the pattern `stack[top..]`, appends it, returns the pivot D_k.
     fn eliminate_row(
         &mut self,
+        sym: &SymbolicCholesky<'_>,
         w: &mut Work<'_>,
         l_col_ptr: &[u32],
         k: usize,
         top: usize,
     ) -> Result<f64, SparseError> {
         let y = &mut *w.y;
-        let l_row_idx = &*self.l_row_idx;
+        let l_row_idx = sym.l_row_idx();
         let l_values = &mut self.store[..l_row_idx.len()];
         let mut dk = y[k];
         y[k] = 0.0;
@@ -369,9 +334,14 @@ impl<'a> NumericCholesky<'a> {
         Ok(dk)
     }
 
+    /// Entries of L strictly below the diagonal (the storage holds them, then D).
+    fn nnz_l(&self) -> usize {
+        self.store.len() - self.n
+    }
+
     /// Pivots D in factor order (entry k belongs to original index `perm[k]`).
     pub fn d(&self) -> &[f64] {
-        &self.store[self.l_row_idx.len()..]
+        &self.store[self.nnz_l()..]
     }
 
     /// Smallest pivot (a cheap positive-definiteness margin); +inf for n = 0.
@@ -379,14 +349,9 @@ impl<'a> NumericCholesky<'a> {
         self.d().iter().fold(f64::INFINITY, |m, &v| m.min(v))
     }
 
-    /// Row indices of L's strictly lower part (columns given by the symbolic `l_col_ptr`).
-    pub fn l_row_idx(&self) -> &[u32] {
-        self.l_row_idx
-    }
-
     /// Values of L's strictly lower part.
     pub fn l_values(&self) -> &[f64] {
-        &self.store[..self.l_row_idx.len()]
+        &self.store[..self.nnz_l()]
     }
 
     /// L's values and the pivots D, writable: a test hook to perturb a finished factor on
@@ -394,7 +359,7 @@ impl<'a> NumericCholesky<'a> {
     /// used by the solves is not updated.
     #[doc(hidden)]
     pub fn factor_values_mut(&mut self) -> (&mut [f64], &mut [f64]) {
-        self.store.split_at_mut(self.l_row_idx.len())
+        self.store.split_at_mut(self.nnz_l())
     }
 
     /// Whether the last factorization succeeded.
@@ -443,8 +408,10 @@ impl<'a> NumericCholesky<'a> {
         w.y.fill(0.0);
         w.mark.fill(NONE);
         let l_col_ptr = sym.l_col_ptr();
-        let c = sym.permuted_pattern();
-        let nnz_l = self.l_row_idx.len();
+        let c = sym
+            .permuted_pattern()
+            .ok_or(SparseError::SymbolicMismatch)?;
+        let nnz_l = self.nnz_l();
         // Replay the up-looking order: when row k is processed, its entry in column j sits at the
         // cursor l_next[j] (rows are appended to each column in increasing order).
         w.l_next.copy_from_slice(&l_col_ptr[..n]);
@@ -466,13 +433,13 @@ impl<'a> NumericCholesky<'a> {
             for idx in top..n {
                 let j = w.stack[idx] as usize;
                 let pk = w.l_next[j] as usize;
-                if pk >= l_col_ptr[j + 1] as usize || self.l_row_idx[pk] as usize != k {
+                if pk >= l_col_ptr[j + 1] as usize || sym.l_row_idx()[pk] as usize != k {
                     return Err(SparseError::Internal);
                 }
                 let (wh, wl) = two_prod(self.store[pk], self.store[nnz_l + j]);
                 let start = l_col_ptr[j] as usize;
                 for q in start..=pk {
-                    let i = self.l_row_idx[q] as usize;
+                    let i = sym.l_row_idx()[q] as usize;
                     let lij = self.store[q];
                     let (ph, pl) = two_prod(wh, lij);
                     dd_add(&mut w.y[i], &mut xl[i], ph, pl + wl * lij);

@@ -131,7 +131,7 @@ impl NumericCholesky<'_> {
         nrhs: usize,
     ) -> Result<(), SparseError> {
         self.check_solve(sym, y.len(), nrhs)?;
-        let lp = sym.l_col_ptr();
+        let (lp, li) = (sym.l_col_ptr(), sym.l_row_idx());
         if nrhs == 1 {
             for j in 0..self.n {
                 let yj = y[j];
@@ -139,20 +139,12 @@ impl NumericCholesky<'_> {
                     continue;
                 }
                 for p in lp[j] as usize..lp[j + 1] as usize {
-                    y[self.l_row_idx[p] as usize] -= self.store[p] * yj;
+                    y[li[p] as usize] -= self.store[p] * yj;
                 }
             }
             return Ok(());
         }
-        if let Some(()) = with_width!(
-            nrhs,
-            forward_fixed,
-            lp,
-            self.l_row_idx,
-            &self.store[..],
-            self.n,
-            y
-        ) {
+        if let Some(()) = with_width!(nrhs, forward_fixed, lp, li, &self.store[..], self.n, y) {
             return Ok(());
         }
         for j in 0..self.n {
@@ -160,7 +152,7 @@ impl NumericCholesky<'_> {
             let (head, tail) = y.split_at_mut((j + 1) * nrhs);
             let yj = &head[j * nrhs..];
             for p in lp[j] as usize..lp[j + 1] as usize {
-                let r = self.l_row_idx[p] as usize - (j + 1);
+                let r = li[p] as usize - (j + 1);
                 let l = self.store[p];
                 for (t, s) in tail[r * nrhs..(r + 1) * nrhs].iter_mut().zip(yj) {
                     *t -= l * s;
@@ -197,33 +189,25 @@ impl NumericCholesky<'_> {
         nrhs: usize,
     ) -> Result<(), SparseError> {
         self.check_solve(sym, y.len(), nrhs)?;
-        let lp = sym.l_col_ptr();
+        let (lp, li) = (sym.l_col_ptr(), sym.l_row_idx());
         if nrhs == 1 {
             for j in (0..self.n).rev() {
                 let mut s = y[j];
                 for p in lp[j] as usize..lp[j + 1] as usize {
-                    s -= self.store[p] * y[self.l_row_idx[p] as usize];
+                    s -= self.store[p] * y[li[p] as usize];
                 }
                 y[j] = s;
             }
             return Ok(());
         }
-        if let Some(()) = with_width!(
-            nrhs,
-            backward_fixed,
-            lp,
-            self.l_row_idx,
-            &self.store[..],
-            self.n,
-            y
-        ) {
+        if let Some(()) = with_width!(nrhs, backward_fixed, lp, li, &self.store[..], self.n, y) {
             return Ok(());
         }
         for j in (0..self.n).rev() {
             let (head, tail) = y.split_at_mut((j + 1) * nrhs);
             let yj = &mut head[j * nrhs..];
             for p in lp[j] as usize..lp[j + 1] as usize {
-                let r = self.l_row_idx[p] as usize - (j + 1);
+                let r = li[p] as usize - (j + 1);
                 let l = self.store[p];
                 for (s, t) in yj.iter_mut().zip(&tail[r * nrhs..(r + 1) * nrhs]) {
                     *s -= l * t;

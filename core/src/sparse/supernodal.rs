@@ -41,7 +41,7 @@ impl NumericCholesky<'_> {
         let n = self.n;
         let lp = sym.l_col_ptr();
         let parent = sym.parent();
-        let nnz_l = self.l_row_idx.len();
+        let nnz_l = sym.nnz_l();
         let len = |j: usize| (lp[j + 1] - lp[j]) as usize;
         // Column j + 1 continues the supernode of column j.
         let continues =
@@ -53,7 +53,7 @@ impl NumericCholesky<'_> {
             }
             l
         };
-        let li = &*self.l_row_idx;
+        let li = sym.l_row_idx();
         let store = &mut *self.store;
         // Lists of supernodes by the column of their next row (heads by column, links and row
         // cursors by a supernode's first column), and J's relative row map.

@@ -1,6 +1,9 @@
-//! Symbolic analysis: fill-reducing permutation P, the permuted upper pattern C = P A P^T with a
-//! map from A's entries to C's (so refactoring only scatters), the elimination tree of C, and the
-//! column pointers of L. Done once per pattern; the numeric factorization reuses it many times.
+//! Symbolic analysis: fill-reducing permutation P, the elimination tree of C = P A P^T, and L's
+//! pattern (column pointers and row indices). Done once per pattern; the numeric factorization
+//! reuses it many times. What else it keeps is chosen by [`Kept`]: C's own pattern (the
+//! up-looking kernel and the a posteriori residual read it) and a map from A's entries to C's
+//! (so refactoring from A's values only scatters). A compact analysis keeps neither: C is built
+//! twice in scratch (for the tree, then for L's rows), and values are filled through L's pattern.
 
 use super::csc::{check_len, CscRef};
 use super::{amd, etree, SparseError, NONE};
@@ -17,26 +20,50 @@ pub enum Ordering<'p> {
     Given(&'p [u32]),
 }
 
+/// What an analysis keeps beside the order, the tree and L's pattern.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kept {
+    /// Nothing else: values are filled through L's pattern ([`crate::sparse::LPositions`]).
+    Compact,
+    /// C's pattern too (the up-looking kernel and the a posteriori residual need it).
+    Pattern,
+    /// C's pattern and the map from A's entries to C's ([`crate::sparse::NumericCholesky::factor`]).
+    PatternAndMap,
+}
+
+impl Kept {
+    const fn pattern(self) -> bool {
+        !matches!(self, Kept::Compact)
+    }
+    const fn map(self) -> bool {
+        matches!(self, Kept::PatternAndMap)
+    }
+}
+
 /// The result of symbolic analysis, borrowed from the arena it was built in (shared slices: a copy
 /// is another view of the same analysis).
 #[derive(Clone, Copy, Debug)]
 pub struct SymbolicCholesky<'a> {
     /// Matrix order.
     n: usize,
+    /// Entries of A's upper triangle.
+    nnz_a: usize,
     /// `perm[k]`: original index of pivot k.
     perm: &'a [u32],
     /// `iperm[i]`: pivot position of original index i.
     iperm: &'a [u32],
-    /// Column pointers of C = P A P^T (upper triangle).
+    /// Column pointers of C = P A P^T (upper triangle); empty unless the pattern is kept.
     c_col_ptr: &'a [u32],
-    /// Row indices of C, sorted within columns.
+    /// Row indices of C, sorted within columns; empty unless the pattern is kept.
     c_row_idx: &'a [u32],
-    /// Position in C of each entry of A.
+    /// Position in C of each entry of A; empty unless the map is kept.
     a_to_c: &'a [u32],
     /// Elimination tree of C (NONE for roots).
     parent: &'a [u32],
     /// Column pointers of the strictly lower part of L.
     l_col_ptr: &'a [u32],
+    /// Row indices of L's strictly lower part, sorted within columns.
+    l_row_idx: &'a [u32],
 }
 
 /// Index scratch to build C: row buckets (n + 1), bucket entries (2 nnz), column cursors (n).
@@ -51,35 +78,63 @@ const fn permute_req(n: usize, nnz: usize) -> Req {
 impl<'a> SymbolicCholesky<'a> {
     /// Scratch (returned after [`Self::analyze`]) for order n with `nnz_upper` stored entries.
     pub const fn analyze_req(n: usize, nnz_upper: usize) -> Req {
-        Self::analyze_req_of(n, nnz_upper, true)
+        Self::analyze_req_of(n, nnz_upper, Kept::PatternAndMap)
     }
 
-    /// [`Self::analyze_req`] for an analysis with or without the entry map: the ordering borrows
-    /// the persistent arrays it does not write (all but `perm`) before taking from the arena.
-    pub const fn analyze_req_of(n: usize, nnz_upper: usize, keep_map: bool) -> Req {
-        let loan = Self::persistent_req_of(n, nnz_upper, keep_map).idx - n;
+    /// [`Self::analyze_req`] for an analysis that keeps `kept`: the ordering borrows the
+    /// persistent arrays it does not write (all but `perm`) before taking from the arena, and a
+    /// compact analysis builds C in scratch (twice, one at a time).
+    pub const fn analyze_req_of(n: usize, nnz_upper: usize, kept: Kept) -> Req {
+        let loan = Self::persistent_req_of(n, nnz_upper, kept).idx - n;
         let amd = amd::order_req_lending(n, nnz_upper, loan);
-        amd.or(permute_req(n, nnz_upper)).or(etree::req(n))
+        let c = if kept.pattern() {
+            Req::EMPTY
+        } else {
+            Req::idx(n.saturating_add(1).saturating_add(nnz_upper))
+        };
+        let rows = Req::idx(n.saturating_mul(2));
+        amd.or(c.and(permute_req(n, nnz_upper).or(etree::req(n)).or(rows)))
     }
 
-    /// Arrays that stay in the arena for the life of the analysis.
+    /// Arrays that stay in the arena for the life of the analysis, L's row indices apart
+    /// ([`Self::nnz_l`] of them, carved once the tree has counted them).
     pub const fn persistent_req(n: usize, nnz_upper: usize) -> Req {
-        Self::persistent_req_of(n, nnz_upper, true)
+        Self::persistent_req_of(n, nnz_upper, Kept::PatternAndMap)
     }
 
-    /// [`Self::persistent_req`] with or without the map from A's entries to C's (`keep_map`); an
-    /// analysis without it is filled in place through [`Self::position`].
-    pub const fn persistent_req_of(n: usize, nnz_upper: usize, keep_map: bool) -> Req {
-        let map = if keep_map { nnz_upper } else { 0 };
+    /// [`Self::persistent_req`] for an analysis that keeps `kept`.
+    pub const fn persistent_req_of(n: usize, nnz_upper: usize, kept: Kept) -> Req {
+        let map = if kept.map() { nnz_upper } else { 0 };
+        let pattern = if kept.pattern() {
+            n.saturating_add(1).saturating_add(nnz_upper)
+        } else {
+            0
+        };
         Req::idx(
-            n.saturating_mul(5)
-                .saturating_add(2)
-                .saturating_add(nnz_upper)
+            n.saturating_mul(4)
+                .saturating_add(1)
+                .saturating_add(pattern)
                 .saturating_add(map),
         )
     }
 
-    /// Everything [`Self::analyze`] needs free in the arena (persistent and scratch together).
+    /// L's entries for `a` in `ordering` (the analysis runs in a scope of `arena`, which needs
+    /// [`Self::total_req`]; nothing stays): with [`Self::total_req`], what [`Self::analyze_with`]
+    /// needs.
+    pub fn nnz_l_of(
+        a: CscRef<'_>,
+        ordering: Ordering<'_>,
+        arena: &mut Arena<'_>,
+    ) -> Result<usize, SparseError> {
+        super::scoped(arena, |s| {
+            a.validate_upper()?;
+            let slots = SymbolicSlots::carve(a.ncols, a.nnz(), Kept::PatternAndMap, s)?;
+            Ok(slots.analyze(a, ordering, s)?.nnz_l())
+        })
+    }
+
+    /// Everything [`Self::analyze`] needs free in the arena before L's rows: persistent arrays
+    /// and scratch.
     pub const fn total_req(n: usize, nnz_upper: usize) -> Req {
         Self::persistent_req(n, nnz_upper).and(Self::analyze_req(n, nnz_upper))
     }
@@ -116,15 +171,17 @@ impl<'a> SymbolicCholesky<'a> {
             // Validate before anything persistent is carved, so a bad order costs no memory.
             super::scoped(arena, |s| check_perm(p, n, s.idx(n)?))?;
         }
-        let slots = SymbolicSlots::carve(n, nnz, true, arena)?;
-        slots.analyze(a, ordering, arena)
+        let slots = SymbolicSlots::carve(n, nnz, Kept::PatternAndMap, arena)?;
+        let tree = slots.analyze(a, ordering, arena)?;
+        let rows = arena.idx(tree.nnz_l())?;
+        tree.finish(a, rows, arena)
     }
 
     /// Position in C's entries of entry (i, j) of A (either triangle), if it is in the pattern.
     /// Lets a caller fill C's values directly, without A's pattern or values (binary search in
     /// column max(i', j') of C, rows sorted).
     pub fn position(&self, i: usize, j: usize) -> Option<usize> {
-        if i >= self.n || j >= self.n {
+        if i >= self.n || j >= self.n || !self.has_pattern() {
             return None;
         }
         let (r, c) = new_position(self.iperm, i, j);
@@ -140,7 +197,17 @@ impl<'a> SymbolicCholesky<'a> {
 
     /// Stored entries of the analysed upper triangle (the length of a values array).
     pub fn nnz_a(&self) -> usize {
-        self.c_col_ptr[self.n] as usize
+        self.nnz_a
+    }
+
+    /// Whether C's pattern is kept ([`Kept::Pattern`] or [`Kept::PatternAndMap`]).
+    pub fn has_pattern(&self) -> bool {
+        self.c_col_ptr.len() == self.n + 1
+    }
+
+    /// Row indices of L's strictly lower part (columns given by [`Self::l_col_ptr`]).
+    pub fn l_row_idx(&self) -> &'a [u32] {
+        self.l_row_idx
     }
 
     /// Entries of L strictly below the diagonal (unit diagonal implicit, D stored apart).
@@ -168,9 +235,10 @@ impl<'a> SymbolicCholesky<'a> {
         self.l_col_ptr
     }
 
-    /// Pattern of C = P A P^T, upper triangle, rows sorted.
-    pub fn permuted_pattern(&self) -> CscRef<'a> {
-        CscRef::pattern(self.n, self.c_col_ptr, self.c_row_idx)
+    /// Pattern of C = P A P^T, upper triangle, rows sorted; `None` for a compact analysis.
+    pub fn permuted_pattern(&self) -> Option<CscRef<'a>> {
+        self.has_pattern()
+            .then(|| CscRef::pattern(self.n, self.c_col_ptr, self.c_row_idx))
     }
 
     /// Position in C's entries of each entry of A (empty for an analysis without the map).
@@ -180,7 +248,7 @@ impl<'a> SymbolicCholesky<'a> {
 
     /// Whether A's entries can be scattered into C (the analysis kept the map).
     pub fn has_map(&self) -> bool {
-        self.a_to_c.len() == self.nnz_a()
+        self.has_pattern() && self.a_to_c.len() == self.nnz_a
     }
 }
 
@@ -190,51 +258,48 @@ impl<'a> SymbolicCholesky<'a> {
 pub struct SymbolicSlots<'a> {
     n: usize,
     nnz: usize,
-    keep_map: bool,
+    kept: Kept,
     perm: &'a mut [u32],
-    /// iperm, C's pointers and rows, the map, parent and L's pointers, in that order: lent to
-    /// the ordering, which does not need them yet.
+    /// iperm, C's pointers and rows and the map (as kept), parent and L's pointers, in that
+    /// order: lent to the ordering, which does not need them yet.
     rest: &'a mut [u32],
 }
 
 impl<'a> SymbolicSlots<'a> {
-    /// Storage for an analysis of order n with `nnz` upper entries
+    /// Storage for an analysis of order n with `nnz` upper entries that keeps `kept`
     /// ([`SymbolicCholesky::persistent_req_of`]).
     pub fn carve(
         n: usize,
         nnz: usize,
-        keep_map: bool,
+        kept: Kept,
         arena: &mut Arena<'a>,
     ) -> Result<Self, SparseError> {
-        arena.check(SymbolicCholesky::persistent_req_of(n, nnz, keep_map))?;
-        let rest_len = SymbolicCholesky::persistent_req_of(n, nnz, keep_map).idx - n;
+        arena.check(SymbolicCholesky::persistent_req_of(n, nnz, kept))?;
+        let rest_len = SymbolicCholesky::persistent_req_of(n, nnz, kept).idx - n;
         Ok(SymbolicSlots {
             n,
             nnz,
-            keep_map,
+            kept,
             perm: arena.idx(n)?,
             rest: arena.idx(rest_len)?,
         })
     }
 
-    /// Analyse `a` (upper triangle, of the carved order and size) with scratch from `scratch`.
+    /// Order `a` (upper triangle, of the carved order and size) and build the elimination tree
+    /// and L's column pointers, with scratch from `scratch`. L's rows come next
+    /// ([`SymbolicTree::finish`]), once the caller has carved room for them.
     pub fn analyze(
         self,
         a: CscRef<'_>,
         ordering: Ordering<'_>,
         scratch: &mut Arena<'_>,
-    ) -> Result<SymbolicCholesky<'a>, SparseError> {
+    ) -> Result<SymbolicTree<'a>, SparseError> {
         a.validate_upper()?;
         let n = self.n;
-        if a.ncols != n || a.nnz() != self.nnz {
-            return Err(SparseError::DimensionMismatch {
-                expected: self.nnz,
-                found: a.nnz(),
-            });
-        }
+        check_shape(&a, n, self.nnz)?;
         let SymbolicSlots {
             nnz,
-            keep_map,
+            kept,
             perm,
             rest,
             ..
@@ -254,19 +319,31 @@ impl<'a> SymbolicSlots<'a> {
                 perm.copy_from_slice(p)
             }
         }
+        let pattern = if kept.pattern() { n + 1 + nnz } else { 0 };
         let (iperm, rest) = rest.split_at_mut(n);
-        let (c_col_ptr, rest) = rest.split_at_mut(n + 1);
-        let (c_row_idx, rest) = rest.split_at_mut(nnz);
-        let (a_to_c, rest) = rest.split_at_mut(if keep_map { nnz } else { 0 });
+        let (c, rest) = rest.split_at_mut(pattern);
+        let (a_to_c, rest) = rest.split_at_mut(if kept.map() { nnz } else { 0 });
         let (parent, l_col_ptr) = rest.split_at_mut(n);
         invert_perm(perm, iperm)?;
-        super::scoped(scratch, |s| {
-            permute_upper(&a, iperm, c_col_ptr, c_row_idx, a_to_c, s)
-        })?;
-        let c = CscRef::pattern(n, c_col_ptr, c_row_idx);
-        super::scoped(scratch, |s| tree_and_pointers(&c, parent, l_col_ptr, s))?;
-        Ok(SymbolicCholesky {
+        if kept.pattern() {
+            let (c_col_ptr, c_row_idx) = c.split_at_mut(n + 1);
+            super::scoped(scratch, |s| {
+                permute_upper(&a, iperm, c_col_ptr, c_row_idx, a_to_c, s)
+            })?;
+            let c = CscRef::pattern(n, c_col_ptr, c_row_idx);
+            super::scoped(scratch, |s| tree_and_pointers(&c, parent, l_col_ptr, s))?;
+        } else {
+            super::scoped(scratch, |s| {
+                let (c_col_ptr, c_row_idx) = (s.idx(n + 1)?, s.idx(nnz)?);
+                permute_upper(&a, iperm, c_col_ptr, c_row_idx, &mut [], s)?;
+                let c = CscRef::pattern(n, c_col_ptr, c_row_idx);
+                tree_and_pointers(&c, parent, l_col_ptr, s)
+            })?;
+        }
+        let (c_col_ptr, c_row_idx) = c.split_at_mut(if kept.pattern() { n + 1 } else { 0 });
+        Ok(SymbolicTree {
             n,
+            nnz,
             perm,
             iperm,
             c_col_ptr,
@@ -276,6 +353,147 @@ impl<'a> SymbolicSlots<'a> {
             l_col_ptr,
         })
     }
+}
+
+/// An analysis whose order, tree and L's column pointers are made, before L's row indices.
+pub struct SymbolicTree<'a> {
+    n: usize,
+    nnz: usize,
+    perm: &'a mut [u32],
+    iperm: &'a mut [u32],
+    c_col_ptr: &'a mut [u32],
+    c_row_idx: &'a mut [u32],
+    a_to_c: &'a mut [u32],
+    parent: &'a mut [u32],
+    l_col_ptr: &'a mut [u32],
+}
+
+impl<'a> SymbolicTree<'a> {
+    /// Entries of L strictly below the diagonal: the length [`Self::finish`] needs.
+    pub fn nnz_l(&self) -> usize {
+        self.l_col_ptr[self.n] as usize
+    }
+
+    /// Entries of the analysed upper triangle.
+    pub fn nnz_a(&self) -> usize {
+        self.nnz
+    }
+
+    /// L's row indices into `l_row_idx` ([`Self::nnz_l`] entries): row k joins column j for
+    /// every j in the reach of C[:, k] in the elimination tree, in increasing k (so every column
+    /// is sorted). `a` is the analysed matrix again: a compact analysis rebuilds C from it in
+    /// `scratch`.
+    pub fn finish(
+        self,
+        a: CscRef<'_>,
+        l_row_idx: &'a mut [u32],
+        scratch: &mut Arena<'_>,
+    ) -> Result<SymbolicCholesky<'a>, SparseError> {
+        check_len(l_row_idx.len(), self.nnz_l())?;
+        self.rows(a, Some(&mut *l_row_idx), scratch)?;
+        let SymbolicTree {
+            n,
+            nnz,
+            perm,
+            iperm,
+            c_col_ptr,
+            c_row_idx,
+            a_to_c,
+            parent,
+            l_col_ptr,
+        } = self;
+        Ok(SymbolicCholesky {
+            n,
+            nnz_a: nnz,
+            perm,
+            iperm,
+            c_col_ptr,
+            c_row_idx,
+            a_to_c,
+            parent,
+            l_col_ptr,
+            l_row_idx,
+        })
+    }
+
+    /// [`Self::finish`]'s work and scratch without writing L's rows: its high-water mark in
+    /// `scratch` is the real one's above L's rows (a plan measures an analysis this way without
+    /// keeping L's pattern).
+    pub fn dry_finish(&self, a: CscRef<'_>, scratch: &mut Arena<'_>) -> Result<(), SparseError> {
+        self.rows(a, None, scratch)
+    }
+
+    fn rows(
+        &self,
+        a: CscRef<'_>,
+        l_row_idx: Option<&mut [u32]>,
+        scratch: &mut Arena<'_>,
+    ) -> Result<(), SparseError> {
+        let (n, nnz) = (self.n, self.nnz);
+        let (parent, l_col_ptr) = (&*self.parent, &*self.l_col_ptr);
+        if self.c_col_ptr.len() == n + 1 {
+            let c = CscRef::pattern(n, self.c_col_ptr, self.c_row_idx);
+            super::scoped(scratch, |s| l_rows(&c, parent, l_col_ptr, l_row_idx, s))
+        } else {
+            a.validate_upper()?;
+            check_shape(&a, n, nnz)?;
+            super::scoped(scratch, |s| {
+                let (cp, ri) = (s.idx(n + 1)?, s.idx(nnz)?);
+                permute_upper(&a, self.iperm, cp, ri, &mut [], s)?;
+                let c = CscRef::pattern(n, cp, ri);
+                l_rows(&c, parent, l_col_ptr, l_row_idx, s)
+            })
+        }
+    }
+}
+
+/// Errors unless `a` has order n and `nnz` entries.
+fn check_shape(a: &CscRef<'_>, n: usize, nnz: usize) -> Result<(), SparseError> {
+    if a.ncols != n || a.nnz() != nnz {
+        return Err(SparseError::DimensionMismatch {
+            expected: nnz,
+            found: a.nnz(),
+        });
+    }
+    Ok(())
+}
+
+/// L's row indices from C's pattern and the tree (scratch: 2n indices); `None` only walks
+/// them (the same scratch, for [`SymbolicTree::dry_finish`]).
+fn l_rows(
+    c: &CscRef<'_>,
+    parent: &[u32],
+    l_col_ptr: &[u32],
+    mut l_row_idx: Option<&mut [u32]>,
+    s: &mut Arena<'_>,
+) -> Result<(), SparseError> {
+    let n = c.ncols;
+    let mark = s.idx(n)?;
+    let l_next = s.idx(n)?;
+    mark.fill(NONE);
+    l_next.copy_from_slice(&l_col_ptr[..n]);
+    for k in 0..n {
+        mark[k] = k as u32;
+        for &i in &c.row_idx[c.col_range(k)] {
+            let mut x = i as usize;
+            while mark[x] != k as u32 {
+                mark[x] = k as u32;
+                let slot = l_next[x] as usize;
+                if slot >= l_col_ptr[x + 1] as usize {
+                    return Err(SparseError::Internal);
+                }
+                if let Some(rows) = l_row_idx.as_deref_mut() {
+                    rows[slot] = k as u32;
+                }
+                l_next[x] += 1;
+                x = parent[x] as usize;
+                if x >= n {
+                    return Err(SparseError::Internal);
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Errors unless `perm` is a permutation of `0..n`; `scratch` (n entries) receives its inverse.
