@@ -66,13 +66,11 @@ pub struct SymbolicCholesky<'a> {
     l_row_idx: &'a [u32],
 }
 
-/// Index scratch to build C: row buckets (n + 1), bucket entries (2 nnz), column cursors (n).
-const fn permute_req(n: usize, nnz: usize) -> Req {
-    Req::idx(
-        n.saturating_mul(2)
-            .saturating_add(1)
-            .saturating_add(nnz.saturating_mul(2)),
-    )
+/// Index scratch to build C: row buckets (n + 1), bucket entries (nnz, and nnz more for the
+/// map's sources when it is kept), column cursors (n).
+const fn permute_req(n: usize, nnz: usize, map: bool) -> Req {
+    let entries = if map { nnz.saturating_mul(2) } else { nnz };
+    Req::idx(n.saturating_mul(2).saturating_add(1).saturating_add(entries))
 }
 
 impl<'a> SymbolicCholesky<'a> {
@@ -93,7 +91,7 @@ impl<'a> SymbolicCholesky<'a> {
             Req::idx(n.saturating_add(1).saturating_add(nnz_upper))
         };
         let rows = Req::idx(n.saturating_mul(2));
-        amd.or(c.and(permute_req(n, nnz_upper).or(etree::req(n)).or(rows)))
+        amd.or(c.and(permute_req(n, nnz_upper, kept.map()).or(etree::req(n)).or(rows)))
     }
 
     /// Arrays that stay in the arena for the life of the analysis, L's row indices apart
@@ -532,7 +530,8 @@ fn permute_upper(
     let nnz = a.nnz();
     let row_ptr = s.idx(n + 1)?;
     let bucket_col = s.idx(nnz)?;
-    let bucket_src = s.idx(nnz)?;
+    // Where each bucketed entry came from: only the map needs it.
+    let bucket_src = s.idx(if a_to_c.is_empty() { 0 } else { nnz })?;
     let cursor = s.idx(n)?;
     // Counts per new row (into row_ptr[r + 1]) and per new column (into c_col_ptr[c + 1]).
     for j in 0..n {
@@ -553,7 +552,9 @@ fn permute_upper(
             let t = cursor[r] as usize;
             cursor[r] += 1;
             bucket_col[t] = c as u32;
-            bucket_src[t] = p as u32;
+            if let Some(src) = bucket_src.get_mut(t) {
+                *src = p as u32;
+            }
         }
     }
     // Visiting rows in increasing order leaves every column of C sorted.
@@ -564,8 +565,10 @@ fn permute_upper(
             let q = cursor[c] as usize;
             cursor[c] += 1;
             c_row_idx[q] = r as u32;
-            if let Some(slot) = a_to_c.get_mut(bucket_src[t] as usize) {
-                *slot = q as u32;
+            if let Some(&src) = bucket_src.get(t) {
+                if let Some(slot) = a_to_c.get_mut(src as usize) {
+                    *slot = q as u32;
+                }
             }
         }
     }
