@@ -41,7 +41,7 @@ impl Fixture {
 /// relaxation is not exact for the seeds tried (3, 6, 7: SDP solutions of rank 3-4, gaps 0.5-7%),
 /// nor the 10^3 cube's with seed 3 (gap 4.5e-5), so those fixtures use lower noise or another
 /// seed: every fixture must certify.
-pub const FIXTURES: [Fixture; 8] = [
+pub const FIXTURES: [Fixture; 9] = [
     Fixture {
         name: "cube3d_s4",
         d: 3,
@@ -96,12 +96,22 @@ pub const FIXTURES: [Fixture; 8] = [
         tau: 200.0,
         seed: 7,
     },
-    // The Cortex-M7 image's graphs: the generator's defaults (the paper's noise), seeds whose
-    // relaxation is exact at rank d + 1 (firmware-sim/cortex-m7).
+    // The Cortex-M7 image's graphs (cube3d_s7 and grid2d_s23; cube3d_s6 was its 3D graph
+    // before): the generator's defaults (the paper's noise), seeds whose relaxation is exact at
+    // rank d + 1 (firmware-sim/cortex-m7).
     Fixture {
         name: "cube3d_s6",
         d: 3,
         side: 6,
+        p_lc: 0.1,
+        kappa: 16.67,
+        tau: 75.0,
+        seed: 1,
+    },
+    Fixture {
+        name: "cube3d_s7",
+        d: 3,
+        side: 7,
         p_lc: 0.1,
         kappa: 16.67,
         tau: 75.0,

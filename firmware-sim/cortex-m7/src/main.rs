@@ -36,8 +36,8 @@ use sesync_core::workspace::{Arena, Req};
 /// fixtures/README.md).
 const GRAPHS: [(&str, &[u8]); 2] = [
     (
-        "cube3d_s6",
-        include_bytes!("../../../fixtures/cube3d_s6.g2o"),
+        "cube3d_s7",
+        include_bytes!("../../../fixtures/cube3d_s7.g2o"),
     ),
     (
         "grid2d_s23",
@@ -51,7 +51,7 @@ const MAX_M: usize = 589;
 
 /// Arena words (8 bytes): the largest plan of the embedded graphs with the image's options, its
 /// planning scratch included (`firmware-sim/tests/cortex_m7.rs` checks this is exactly the plan).
-pub const ARENA_WORDS: usize = 35_496;
+pub const ARENA_WORDS: usize = 41_583;
 
 /// The options the image solves with: the firmware defaults, staircase at r0 = d + 1 only.
 fn options(d: usize) -> Options {
