@@ -126,7 +126,7 @@ fn buffer(req: Req) -> Vec<f64> {
 fn analysis_req(a: CscRef<'_>, ordering: Ordering<'_>) -> Req {
     let total = SymbolicCholesky::total_req(a.ncols, a.nnz());
     let mut fb = buffer(total);
-    let nnz_l = SymbolicCholesky::nnz_l_of(a, ordering, &mut Arena::new(&mut fb)).unwrap_or(0);
+    let nnz_l = SymbolicCholesky::rows_len_of(a, ordering, &mut Arena::new(&mut fb)).unwrap_or(0);
     total.and(Req::idx(nnz_l))
 }
 
@@ -143,7 +143,7 @@ fn dense_l(sym: &SymbolicCholesky<'_>, num: &NumericCholesky<'_>) -> DMatrix<f64
     let lp = sym.l_col_ptr();
     for j in 0..n {
         for p in lp[j] as usize..lp[j + 1] as usize {
-            l[(sym.l_row_idx()[p] as usize, j)] = num.l_values()[p];
+            l[(sym.l_rows().col(j)[p - lp[j] as usize] as usize, j)] = num.l_values()[p];
         }
     }
     l
@@ -187,7 +187,7 @@ fn check_matrix(m: &Sym, ordering: Ordering<'_>, rng: &mut Rng) {
     assert!(arena.high_water().bytes() <= total.bytes());
     assert_eq!(
         arena.in_use(),
-        SymbolicCholesky::persistent_req(n, ri.len()).and(Req::idx(sym.nnz_l()))
+        SymbolicCholesky::persistent_req(n, ri.len()).and(Req::idx(sym.l_rows().stored()))
     );
     let nreq = NumericCholesky::req(&sym);
     let mut fb2 = buffer(nreq);
@@ -393,8 +393,14 @@ fn compact_analysis_fills_in_place() {
         (num.d().to_vec(), num.l_values().to_vec())
     });
     let nnz_l = reference.1.len();
+    let rows_len = {
+        let mut fb = buffer(SymbolicCholesky::total_req(n, ri.len()));
+        let a = CscRef::new(n, n, &cp, &ri, &v);
+        SymbolicCholesky::rows_len_of(a, Ordering::Amd, &mut Arena::new(&mut fb)).unwrap()
+    };
+    assert!(rows_len < nnz_l, "supernodes share their rows");
     let req = SymbolicCholesky::persistent_req_of(n, ri.len(), Kept::Compact)
-        .and(Req::idx(nnz_l))
+        .and(Req::idx(rows_len))
         .and(SymbolicCholesky::analyze_req_of(n, ri.len(), Kept::Compact));
     assert!(req.idx < SymbolicCholesky::total_req(n, ri.len()).idx + nnz_l);
     let mut fb = buffer(req);
@@ -405,8 +411,8 @@ fn compact_analysis_fills_in_place() {
         let mut scope = arena.scope();
         slots.analyze(a, Ordering::Amd, &mut scope).unwrap()
     };
-    assert_eq!(tree.nnz_l(), nnz_l);
-    let rows = arena.idx(nnz_l).unwrap();
+    assert_eq!((tree.nnz_l(), tree.rows_len()), (nnz_l, rows_len));
+    let rows = arena.idx(rows_len).unwrap();
     let kept = arena.in_use();
     let sym = {
         let mut scope = arena.scope();
@@ -416,7 +422,7 @@ fn compact_analysis_fills_in_place() {
     assert_eq!(arena.in_use(), kept);
     assert_eq!(
         kept,
-        SymbolicCholesky::persistent_req_of(n, ri.len(), Kept::Compact).and(Req::idx(nnz_l))
+        SymbolicCholesky::persistent_req_of(n, ri.len(), Kept::Compact).and(Req::idx(rows_len))
     );
     assert!(!sym.has_map() && !sym.has_pattern() && sym.permuted_pattern().is_none());
     assert_eq!(sym.nnz_a(), ri.len());

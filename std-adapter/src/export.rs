@@ -154,7 +154,11 @@ pub fn export_matrices(
     for c in 0..n {
         l.add_triplet(c, c, 1.0);
         for k in lcp[c] as usize..lcp[c + 1] as usize {
-            l.add_triplet(sym.l_row_idx()[k] as usize, c, num.l_values()[k]);
+            l.add_triplet(
+                sym.l_rows().col(c)[k - lcp[c] as usize] as usize,
+                c,
+                num.l_values()[k],
+            );
         }
     }
     save(

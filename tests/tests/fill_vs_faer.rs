@@ -152,7 +152,7 @@ fn measure(name: String, pattern: Upper) -> Row {
     let total = {
         let t = SymbolicCholesky::total_req(n, ri.len());
         let mut fb = vec![0.0f64; t.buffer_len()];
-        let nnz_l = SymbolicCholesky::nnz_l_of(a, Ordering::Amd, &mut Arena::new(&mut fb))
+        let nnz_l = SymbolicCholesky::rows_len_of(a, Ordering::Amd, &mut Arena::new(&mut fb))
             .expect("analyze");
         t.and(Req::idx(nnz_l))
     };

@@ -36,7 +36,7 @@ impl<'a> Analysis<'a> {
         arena: &mut Arena<'a>,
     ) -> Result<Self, MatrixError> {
         let tree = Self::tree(kind, d, n, edges, keep_pattern, arena)?;
-        let rows = arena.idx(tree.nnz_l())?;
+        let rows = arena.idx(tree.rows_len())?;
         let symbolic = {
             let mut s = arena.scope();
             let pattern = build_pattern(kind, d, n, edges, &mut s)?;
@@ -63,7 +63,7 @@ impl<'a> Analysis<'a> {
         let start = s.in_use();
         let tree = Self::tree(kind, d, n, edges, keep_pattern, &mut s)?;
         let before_rows = s.in_use();
-        let rows = Req::idx(tree.nnz_l());
+        let rows = Req::idx(tree.rows_len());
         let mut peak = s.high_water();
         {
             let mut s2 = s.scope();
@@ -275,7 +275,7 @@ impl<'a> Factor<'a> {
     pub fn backward_error_bound(&mut self, split: usize, enough: f64) -> [f64; 2] {
         let lp = self.symbolic.l_col_ptr();
         let (li, lx, dv) = (
-            self.symbolic.l_row_idx(),
+            self.symbolic.l_rows(),
             self.numeric.l_values(),
             self.numeric.d(),
         );
@@ -285,8 +285,10 @@ impl<'a> Factor<'a> {
         let (rows, rest) = self.work.split_at_mut(n);
         let arr = &mut rest[..n];
         rows.fill(0.0);
-        for &i in li.iter().take(lx.len()) {
-            rows[i as usize] += 1.0;
+        for j in 0..n {
+            for &i in li.col(j) {
+                rows[i as usize] += 1.0;
+            }
         }
         let u = f64::EPSILON * 0.5;
         // s = |L^T| 1 (unit diagonal included), t = |D| s, then |L| t computed in place in
@@ -304,8 +306,8 @@ impl<'a> Factor<'a> {
         for k in (0..n).rev() {
             let (lo, hi) = (lp[k] as usize, lp[k + 1] as usize);
             let tk = arr[k];
-            for p in lo..hi {
-                arr[li[p] as usize] += libm::fabs(lx[p]) * tk;
+            for (&i, &l) in li.col(k).iter().zip(&lx[lo..hi]) {
+                arr[i as usize] += libm::fabs(l) * tk;
             }
         }
         // Per block of rows: original index < split ("translation" rows) or not (rotation rows).
@@ -382,7 +384,7 @@ impl<'a> Factor<'a> {
         rs.fill(0.0);
         let (lp, perm) = (sym.l_col_ptr(), sym.perm());
         let (li, lx, diag) = (
-            self.symbolic.l_row_idx(),
+            self.symbolic.l_rows(),
             self.numeric.l_values(),
             self.numeric.d(),
         );
@@ -393,8 +395,9 @@ impl<'a> Factor<'a> {
         for col in 0..dim {
             let (c, kc) = (perm[col] as usize, vertex(perm[col] as usize));
             rs[c] += gamma(2.0 * deg[kc] + 4.0) * diag[col];
-            for k in lp[col] as usize..lp[col + 1] as usize {
-                let r = perm[li[k] as usize] as usize;
+            let (lo, rows) = (lp[col] as usize, li.col(col));
+            for k in lo..lp[col + 1] as usize {
+                let r = perm[rows[k - lo] as usize] as usize;
                 let kr = vertex(r);
                 let t = if kr == kc {
                     2.0 * deg[kc] + 4.0

@@ -12,7 +12,7 @@
 //! residual C - L D L^T needs it.
 
 use super::csc::check_len;
-use super::symbolic::SymbolicCholesky;
+use super::symbolic::{LRows, SymbolicCholesky};
 use super::{SparseError, NONE};
 use crate::workspace::{Arena, Req};
 
@@ -161,9 +161,7 @@ impl<'a> NumericCholesky<'a> {
         (
             LPositions {
                 iperm: sym.iperm(),
-                l_col_ptr: sym.l_col_ptr(),
-                l_row_idx: sym.l_row_idx(),
-                nnz_l: sym.nnz_l(),
+                rows: sym.l_rows(),
             },
             self.store,
         )
@@ -209,8 +207,7 @@ impl<'a> NumericCholesky<'a> {
             for p in c.col_range(k) {
                 let i = *c.row_idx.get(p).ok_or(SparseError::Internal)? as usize;
                 // C is upper (i <= k): the entry is L(k, i), or D_k.
-                let slot = lower_position(sym.l_col_ptr(), sym.l_row_idx(), k, i)
-                    .ok_or(SparseError::Internal)?;
+                let slot = lower_position(sym.l_rows(), k, i).ok_or(SparseError::Internal)?;
                 *self.a_copy.get_mut(p).ok_or(SparseError::Internal)? = self.store[slot];
             }
         }
@@ -232,8 +229,8 @@ impl<'a> NumericCholesky<'a> {
                 .saturating_sub(1);
             let row = c.row_idx.get(q).ok_or(SparseError::Internal)?;
             // C is upper (row <= col): the entry is L(col, row), in column `row` of L.
-            let pos = lower_position(sym.l_col_ptr(), sym.l_row_idx(), col, *row as usize)
-                .ok_or(SparseError::Internal)?;
+            let pos =
+                lower_position(sym.l_rows(), col, *row as usize).ok_or(SparseError::Internal)?;
             self.store[pos] = v;
         }
         Ok(())
@@ -307,8 +304,8 @@ impl<'a> NumericCholesky<'a> {
         top: usize,
     ) -> Result<f64, SparseError> {
         let y = &mut *w.y;
-        let l_row_idx = sym.l_row_idx();
-        let l_values = &mut self.store[..l_row_idx.len()];
+        let rows = sym.l_rows();
+        let l_values = &mut self.store[..rows.nnz()];
         let mut dk = y[k];
         y[k] = 0.0;
         for &j in &w.stack[top..self.n] {
@@ -320,12 +317,13 @@ impl<'a> NumericCholesky<'a> {
             if end >= l_col_ptr[j + 1] as usize {
                 return Err(SparseError::Internal);
             }
-            for (&r, &l) in l_row_idx[start..end].iter().zip(&l_values[start..end]) {
+            let col = rows.col(j);
+            for (&r, &l) in col[..end - start].iter().zip(&l_values[start..end]) {
                 y[r as usize] -= l * yj;
             }
             let lkj = yj * self.d_inv[j];
             dk -= yj * lkj;
-            if l_row_idx[end] as usize != k {
+            if col.get(end - start).map(|&r| r as usize) != Some(k) {
                 return Err(SparseError::Internal);
             }
             l_values[end] = lkj;
@@ -433,13 +431,16 @@ impl<'a> NumericCholesky<'a> {
             for idx in top..n {
                 let j = w.stack[idx] as usize;
                 let pk = w.l_next[j] as usize;
-                if pk >= l_col_ptr[j + 1] as usize || sym.l_row_idx()[pk] as usize != k {
+                let start = l_col_ptr[j] as usize;
+                let col = sym.l_rows().col(j);
+                if pk >= l_col_ptr[j + 1] as usize
+                    || col.get(pk - start).map(|&r| r as usize) != Some(k)
+                {
                     return Err(SparseError::Internal);
                 }
                 let (wh, wl) = two_prod(self.store[pk], self.store[nnz_l + j]);
-                let start = l_col_ptr[j] as usize;
                 for q in start..=pk {
-                    let i = sym.l_row_idx()[q] as usize;
+                    let i = col[q - start] as usize;
                     let lij = self.store[q];
                     let (ph, pl) = two_prod(wh, lij);
                     dd_add(&mut w.y[i], &mut xl[i], ph, pl + wl * lij);
@@ -561,9 +562,7 @@ enum Source {
 #[derive(Clone, Copy, Debug)]
 pub struct LPositions<'s> {
     iperm: &'s [u32],
-    l_col_ptr: &'s [u32],
-    l_row_idx: &'s [u32],
-    nnz_l: usize,
+    rows: LRows<'s>,
 }
 
 impl LPositions<'_> {
@@ -571,23 +570,20 @@ impl LPositions<'_> {
     pub fn position(&self, i: usize, j: usize) -> Option<usize> {
         let (a, b) = (*self.iperm.get(i)? as usize, *self.iperm.get(j)? as usize);
         if a == b {
-            return Some(self.nnz_l + a);
+            return Some(self.rows.nnz() + a);
         }
-        lower_position(self.l_col_ptr, self.l_row_idx, a.max(b), a.min(b))
+        lower_position(self.rows, a.max(b), a.min(b))
     }
 }
 
 /// Slot of L(row, col) (row > col, permuted order) in L's storage, or of D_col when row == col.
-fn lower_position(l_col_ptr: &[u32], l_row_idx: &[u32], row: usize, col: usize) -> Option<usize> {
+fn lower_position(rows: LRows<'_>, row: usize, col: usize) -> Option<usize> {
     if row == col {
-        return Some(l_row_idx.len() + col);
+        return Some(rows.nnz() + col);
     }
-    let (lo, hi) = (
-        *l_col_ptr.get(col)? as usize,
-        *l_col_ptr.get(col + 1)? as usize,
-    );
-    let rows = l_row_idx.get(lo..hi)?;
-    rows.binary_search(&(row as u32)).ok().map(|k| lo + k)
+    let lo = *rows.col_ptr().get(col)? as usize;
+    let k = rows.col(col).binary_search(&(row as u32)).ok()?;
+    Some(lo + k)
 }
 
 /// Error-free product: a * b = hi + lo exactly (fused multiply-add).

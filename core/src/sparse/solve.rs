@@ -6,7 +6,7 @@
 
 use super::csc::check_len;
 use super::numeric::NumericCholesky;
-use super::symbolic::SymbolicCholesky;
+use super::symbolic::{LRows, SymbolicCholesky};
 use super::SparseError;
 use crate::workspace::Req;
 
@@ -51,14 +51,15 @@ pub fn unpermute_rows(
 
 /// `Y <- L^{-1} Y` for W right-hand sides (rows of W entries); the same operations, in the same
 /// order, as the general loop, so the result is bit-identical to it.
-fn forward_fixed<const W: usize>(lp: &[u32], li: &[u32], lx: &[f64], n: usize, y: &mut [f64]) {
+fn forward_fixed<const W: usize>(lp: &[u32], li: LRows<'_>, lx: &[f64], n: usize, y: &mut [f64]) {
     let (rows, _) = y.as_chunks_mut::<W>();
+    let (start, ri) = li.parts();
     for j in 0..n {
         let yj = rows[j];
-        for (&i, &l) in li[lp[j] as usize..lp[j + 1] as usize]
-            .iter()
-            .zip(&lx[lp[j] as usize..lp[j + 1] as usize])
-        {
+        let range = lp[j] as usize..lp[j + 1] as usize;
+        let s = start[j] as usize;
+        let col = &ri[s..s + range.len()];
+        for (&i, &l) in col.iter().zip(&lx[range]) {
             let t = &mut rows[i as usize];
             for c in 0..W {
                 t[c] -= l * yj[c];
@@ -68,14 +69,15 @@ fn forward_fixed<const W: usize>(lp: &[u32], li: &[u32], lx: &[f64], n: usize, y
 }
 
 /// `Y <- L^{-T} Y` for W right-hand sides (see [`forward_fixed`]).
-fn backward_fixed<const W: usize>(lp: &[u32], li: &[u32], lx: &[f64], n: usize, y: &mut [f64]) {
+fn backward_fixed<const W: usize>(lp: &[u32], li: LRows<'_>, lx: &[f64], n: usize, y: &mut [f64]) {
     let (rows, _) = y.as_chunks_mut::<W>();
+    let (start, ri) = li.parts();
     for j in (0..n).rev() {
         let mut s = rows[j];
-        for (&i, &l) in li[lp[j] as usize..lp[j + 1] as usize]
-            .iter()
-            .zip(&lx[lp[j] as usize..lp[j + 1] as usize])
-        {
+        let range = lp[j] as usize..lp[j + 1] as usize;
+        let at = start[j] as usize;
+        let col = &ri[at..at + range.len()];
+        for (&i, &l) in col.iter().zip(&lx[range]) {
             let t = &rows[i as usize];
             for c in 0..W {
                 s[c] -= l * t[c];
@@ -131,15 +133,16 @@ impl NumericCholesky<'_> {
         nrhs: usize,
     ) -> Result<(), SparseError> {
         self.check_solve(sym, y.len(), nrhs)?;
-        let (lp, li) = (sym.l_col_ptr(), sym.l_row_idx());
+        let (lp, li) = (sym.l_col_ptr(), sym.l_rows());
         if nrhs == 1 {
             for j in 0..self.n {
                 let yj = y[j];
                 if yj == 0.0 {
                     continue;
                 }
-                for p in lp[j] as usize..lp[j + 1] as usize {
-                    y[li[p] as usize] -= self.store[p] * yj;
+                let range = lp[j] as usize..lp[j + 1] as usize;
+                for (&i, &l) in li.col(j).iter().zip(&self.store[range]) {
+                    y[i as usize] -= l * yj;
                 }
             }
             return Ok(());
@@ -151,9 +154,9 @@ impl NumericCholesky<'_> {
             // Rows below j live in `tail`; row j itself is the last row of `head`.
             let (head, tail) = y.split_at_mut((j + 1) * nrhs);
             let yj = &head[j * nrhs..];
-            for p in lp[j] as usize..lp[j + 1] as usize {
-                let r = li[p] as usize - (j + 1);
-                let l = self.store[p];
+            let range = lp[j] as usize..lp[j + 1] as usize;
+            for (&i, &l) in li.col(j).iter().zip(&self.store[range]) {
+                let r = i as usize - (j + 1);
                 for (t, s) in tail[r * nrhs..(r + 1) * nrhs].iter_mut().zip(yj) {
                     *t -= l * s;
                 }
@@ -189,12 +192,13 @@ impl NumericCholesky<'_> {
         nrhs: usize,
     ) -> Result<(), SparseError> {
         self.check_solve(sym, y.len(), nrhs)?;
-        let (lp, li) = (sym.l_col_ptr(), sym.l_row_idx());
+        let (lp, li) = (sym.l_col_ptr(), sym.l_rows());
         if nrhs == 1 {
             for j in (0..self.n).rev() {
                 let mut s = y[j];
-                for p in lp[j] as usize..lp[j + 1] as usize {
-                    s -= self.store[p] * y[li[p] as usize];
+                let range = lp[j] as usize..lp[j + 1] as usize;
+                for (&i, &l) in li.col(j).iter().zip(&self.store[range]) {
+                    s -= l * y[i as usize];
                 }
                 y[j] = s;
             }
@@ -206,9 +210,9 @@ impl NumericCholesky<'_> {
         for j in (0..self.n).rev() {
             let (head, tail) = y.split_at_mut((j + 1) * nrhs);
             let yj = &mut head[j * nrhs..];
-            for p in lp[j] as usize..lp[j + 1] as usize {
-                let r = li[p] as usize - (j + 1);
-                let l = self.store[p];
+            let range = lp[j] as usize..lp[j + 1] as usize;
+            for (&i, &l) in li.col(j).iter().zip(&self.store[range]) {
+                let r = i as usize - (j + 1);
                 for (s, t) in yj.iter_mut().zip(&tail[r * nrhs..(r + 1) * nrhs]) {
                     *s -= l * t;
                 }

@@ -21,7 +21,7 @@
 //! non-positive pivot is reported at the same column as by [`NumericCholesky::factor_up_looking`].
 
 use super::numeric::{NumericCholesky, Work};
-use super::symbolic::SymbolicCholesky;
+use super::symbolic::{continues, SymbolicCholesky};
 use super::{SparseError, NONE};
 
 impl NumericCholesky<'_> {
@@ -44,8 +44,7 @@ impl NumericCholesky<'_> {
         let nnz_l = sym.nnz_l();
         let len = |j: usize| (lp[j + 1] - lp[j]) as usize;
         // Column j + 1 continues the supernode of column j.
-        let continues =
-            |j: usize| j + 1 < n && parent[j] as usize == j + 1 && len(j) == len(j + 1) + 1;
+        let continues = |j: usize| continues(parent, lp, j);
         let end_of = |f: usize| {
             let mut l = f + 1;
             while continues(l - 1) {
@@ -53,7 +52,7 @@ impl NumericCholesky<'_> {
             }
             l
         };
-        let li = sym.l_row_idx();
+        let li = sym.l_rows();
         let store = &mut *self.store;
         // Lists of supernodes by the column of their next row (heads by column, links and row
         // cursors by a supernode's first column), and J's relative row map.
@@ -66,7 +65,7 @@ impl NumericCholesky<'_> {
         let mut f = 0;
         while f < n {
             let l = end_of(f);
-            let r_j = &li[lp[l - 1] as usize..lp[l] as usize];
+            let r_j = li.col(l - 1);
             for i in f..l {
                 rel[i] = (i - f) as u32;
             }
@@ -80,7 +79,7 @@ impl NumericCholesky<'_> {
                     let kf = k as usize;
                     let k_next = next[kf];
                     let kl = end_of(kf);
-                    let r_k = &li[lp[kf] as usize + (kl - 1 - kf)..lp[kf + 1] as usize];
+                    let r_k = li.col(kf).get(kl - 1 - kf..).ok_or(SparseError::Internal)?;
                     let a = cursor[kf] as usize;
                     let b = a + r_k[a..].iter().take_while(|&&i| (i as usize) < l).count();
                     for jj in a..b {
@@ -109,7 +108,7 @@ impl NumericCholesky<'_> {
                             let pos = (base + rel[i as usize] as usize)
                                 .checked_sub(skip)
                                 .ok_or(SparseError::Internal)?;
-                            if li.get(pos) != Some(&i) {
+                            if li.col(j).get(pos - base) != Some(&i) {
                                 return Err(SparseError::Internal);
                             }
                             store[pos] -= x;

@@ -62,15 +62,109 @@ pub struct SymbolicCholesky<'a> {
     parent: &'a [u32],
     /// Column pointers of the strictly lower part of L.
     l_col_ptr: &'a [u32],
-    /// Row indices of L's strictly lower part, sorted within columns.
-    l_row_idx: &'a [u32],
+    /// Where each column's rows start in `l_rows` when supernodes share them, else empty
+    /// ([`LRows`]).
+    l_row_start: &'a [u32],
+    /// Row indices of L's strictly lower part ([`LRows`]).
+    l_rows: &'a [u32],
+}
+
+/// L's row indices, stored once per fundamental supernode: the columns f..l of a supernode
+/// (parent(j) = j + 1 and one entry fewer per column) share the rows of column f, column j's
+/// being those of f from its (j - f)-th on (struct(L_j) = {j + 1} ∪ struct(L_{j+1})). Entry p of
+/// column j (p in `l_col_ptr[j]..l_col_ptr[j + 1]`, where its value is) has row
+/// `col(j)[p - l_col_ptr[j]]`. Sharing costs a start per column, so it is used only where it
+/// saves more than that ([`SymbolicTree::rows_len`]); otherwise every column has its own rows,
+/// starting at `l_col_ptr`.
+#[derive(Clone, Copy, Debug)]
+pub struct LRows<'a> {
+    l_col_ptr: &'a [u32],
+    /// Each column's first row in `rows`: the column starts, or `l_col_ptr` itself when the
+    /// columns do not share their rows.
+    start: &'a [u32],
+    shared: bool,
+    rows: &'a [u32],
+}
+
+impl<'a> LRows<'a> {
+    /// The rows of column j, sorted (empty for j out of range).
+    #[inline]
+    pub fn col(&self, j: usize) -> &'a [u32] {
+        let (Some(&s), Some(&a), Some(&b)) = (
+            self.start.get(j),
+            self.l_col_ptr.get(j),
+            self.l_col_ptr.get(j + 1),
+        ) else {
+            return &[];
+        };
+        let s = s as usize;
+        self.rows.get(s..s + (b - a) as usize).unwrap_or(&[])
+    }
+
+    /// The column starts (`l_col_ptr` itself when not shared) and the rows, for hot loops that
+    /// slice `rows[start[j]..start[j] + len(j)]` themselves.
+    #[inline]
+    pub fn parts(&self) -> (&'a [u32], &'a [u32]) {
+        (self.start, self.rows)
+    }
+
+    /// Column pointers of L (n + 1 entries).
+    pub fn col_ptr(&self) -> &'a [u32] {
+        self.l_col_ptr
+    }
+
+    /// Entries of L strictly below the diagonal.
+    pub fn nnz(&self) -> usize {
+        self.l_col_ptr.last().map_or(0, |&v| v as usize)
+    }
+
+    /// Indices stored: the column starts (when supernodes share their rows) and the rows.
+    pub fn stored(&self) -> usize {
+        let starts = if self.shared { self.start.len() } else { 0 };
+        starts + self.rows.len()
+    }
+}
+
+/// Whether column j + 1 continues column j's fundamental supernode (see [`LRows`]).
+#[inline]
+pub(crate) fn continues(parent: &[u32], l_col_ptr: &[u32], j: usize) -> bool {
+    let n = parent.len();
+    let len = |j: usize| l_col_ptr[j + 1] - l_col_ptr[j];
+    j + 1 < n && parent[j] as usize == j + 1 && len(j) == len(j + 1) + 1
+}
+
+/// Each column's start in the supernodal row storage ([`LRows`]), written to `start` unless it is
+/// empty; returns the storage's length.
+fn row_starts(parent: &[u32], l_col_ptr: &[u32], start: &mut [u32]) -> usize {
+    let n = parent.len();
+    let mut next = 0u32;
+    let mut j = 0;
+    while j < n {
+        let f = j;
+        if let Some(s) = start.get_mut(f) {
+            *s = next;
+        }
+        while continues(parent, l_col_ptr, j) {
+            j += 1;
+            if let Some(s) = start.get_mut(j) {
+                *s = next + (j - f) as u32;
+            }
+        }
+        next += l_col_ptr[f + 1] - l_col_ptr[f];
+        j += 1;
+    }
+    next as usize
 }
 
 /// Index scratch to build C: row buckets (n + 1), bucket entries (nnz, and nnz more for the
 /// map's sources when it is kept), column cursors (n).
 const fn permute_req(n: usize, nnz: usize, map: bool) -> Req {
     let entries = if map { nnz.saturating_mul(2) } else { nnz };
-    Req::idx(n.saturating_mul(2).saturating_add(1).saturating_add(entries))
+    Req::idx(
+        n.saturating_mul(2)
+            .saturating_add(1)
+            .saturating_add(entries),
+    )
 }
 
 impl<'a> SymbolicCholesky<'a> {
@@ -91,11 +185,15 @@ impl<'a> SymbolicCholesky<'a> {
             Req::idx(n.saturating_add(1).saturating_add(nnz_upper))
         };
         let rows = Req::idx(n.saturating_mul(2));
-        amd.or(c.and(permute_req(n, nnz_upper, kept.map()).or(etree::req(n)).or(rows)))
+        amd.or(c.and(
+            permute_req(n, nnz_upper, kept.map())
+                .or(etree::req(n))
+                .or(rows),
+        ))
     }
 
     /// Arrays that stay in the arena for the life of the analysis, L's row indices apart
-    /// ([`Self::nnz_l`] of them, carved once the tree has counted them).
+    /// ([`SymbolicTree::rows_len`] of them, carved once the tree has counted them).
     pub const fn persistent_req(n: usize, nnz_upper: usize) -> Req {
         Self::persistent_req_of(n, nnz_upper, Kept::PatternAndMap)
     }
@@ -116,10 +214,10 @@ impl<'a> SymbolicCholesky<'a> {
         )
     }
 
-    /// L's entries for `a` in `ordering` (the analysis runs in a scope of `arena`, which needs
-    /// [`Self::total_req`]; nothing stays): with [`Self::total_req`], what [`Self::analyze_with`]
-    /// needs.
-    pub fn nnz_l_of(
+    /// L's stored row indices for `a` in `ordering` ([`SymbolicTree::rows_len`]; the analysis
+    /// runs in a scope of `arena`, which needs [`Self::total_req`]; nothing stays): with
+    /// [`Self::total_req`], what [`Self::analyze_with`] needs.
+    pub fn rows_len_of(
         a: CscRef<'_>,
         ordering: Ordering<'_>,
         arena: &mut Arena<'_>,
@@ -127,7 +225,7 @@ impl<'a> SymbolicCholesky<'a> {
         super::scoped(arena, |s| {
             a.validate_upper()?;
             let slots = SymbolicSlots::carve(a.ncols, a.nnz(), Kept::PatternAndMap, s)?;
-            Ok(slots.analyze(a, ordering, s)?.nnz_l())
+            Ok(slots.analyze(a, ordering, s)?.rows_len())
         })
     }
 
@@ -171,7 +269,7 @@ impl<'a> SymbolicCholesky<'a> {
         }
         let slots = SymbolicSlots::carve(n, nnz, Kept::PatternAndMap, arena)?;
         let tree = slots.analyze(a, ordering, arena)?;
-        let rows = arena.idx(tree.nnz_l())?;
+        let rows = arena.idx(tree.rows_len())?;
         tree.finish(a, rows, arena)
     }
 
@@ -203,9 +301,19 @@ impl<'a> SymbolicCholesky<'a> {
         self.c_col_ptr.len() == self.n + 1
     }
 
-    /// Row indices of L's strictly lower part (columns given by [`Self::l_col_ptr`]).
-    pub fn l_row_idx(&self) -> &'a [u32] {
-        self.l_row_idx
+    /// Row indices of L's strictly lower part, column by column ([`LRows`]).
+    pub fn l_rows(&self) -> LRows<'a> {
+        let shared = !self.l_row_start.is_empty();
+        LRows {
+            l_col_ptr: self.l_col_ptr,
+            start: if shared {
+                self.l_row_start
+            } else {
+                self.l_col_ptr
+            },
+            shared,
+            rows: self.l_rows,
+        }
     }
 
     /// Entries of L strictly below the diagonal (unit diagonal implicit, D stored apart).
@@ -339,6 +447,7 @@ impl<'a> SymbolicSlots<'a> {
             })?;
         }
         let (c_col_ptr, c_row_idx) = c.split_at_mut(if kept.pattern() { n + 1 } else { 0 });
+        let shared = row_starts(parent, l_col_ptr, &mut []);
         Ok(SymbolicTree {
             n,
             nnz,
@@ -349,6 +458,7 @@ impl<'a> SymbolicSlots<'a> {
             a_to_c,
             parent,
             l_col_ptr,
+            shared,
         })
     }
 }
@@ -364,12 +474,30 @@ pub struct SymbolicTree<'a> {
     a_to_c: &'a mut [u32],
     parent: &'a mut [u32],
     l_col_ptr: &'a mut [u32],
+    /// Row indices with supernodes sharing them ([`LRows`]).
+    shared: usize,
 }
 
 impl<'a> SymbolicTree<'a> {
-    /// Entries of L strictly below the diagonal: the length [`Self::finish`] needs.
+    /// Entries of L strictly below the diagonal.
     pub fn nnz_l(&self) -> usize {
         self.l_col_ptr[self.n] as usize
+    }
+
+    /// Whether supernodes share their row indices: when that saves more than the n column
+    /// starts it needs ([`LRows`]).
+    fn shares(&self) -> bool {
+        self.nnz_l() - self.shared > self.n
+    }
+
+    /// The storage of L's row indices, the length [`Self::finish`] needs: n column starts and
+    /// the shared rows, or one row per entry ([`LRows`]).
+    pub fn rows_len(&self) -> usize {
+        if self.shares() {
+            self.n + self.shared
+        } else {
+            self.nnz_l()
+        }
     }
 
     /// Entries of the analysed upper triangle.
@@ -377,7 +505,7 @@ impl<'a> SymbolicTree<'a> {
         self.nnz
     }
 
-    /// L's row indices into `l_row_idx` ([`Self::nnz_l`] entries): row k joins column j for
+    /// L's row indices into `l_row_idx` ([`Self::rows_len`] entries): row k joins column j for
     /// every j in the reach of C[:, k] in the elimination tree, in increasing k (so every column
     /// is sorted). `a` is the analysed matrix again: a compact analysis rebuilds C from it in
     /// `scratch`.
@@ -387,8 +515,11 @@ impl<'a> SymbolicTree<'a> {
         l_row_idx: &'a mut [u32],
         scratch: &mut Arena<'_>,
     ) -> Result<SymbolicCholesky<'a>, SparseError> {
-        check_len(l_row_idx.len(), self.nnz_l())?;
-        self.rows(a, Some(&mut *l_row_idx), scratch)?;
+        check_len(l_row_idx.len(), self.rows_len())?;
+        let (l_row_start, l_row_idx) =
+            l_row_idx.split_at_mut(if self.shares() { self.n } else { 0 });
+        row_starts(self.parent, self.l_col_ptr, l_row_start);
+        self.rows(a, &*l_row_start, Some(&mut *l_row_idx), scratch)?;
         let SymbolicTree {
             n,
             nnz,
@@ -399,6 +530,7 @@ impl<'a> SymbolicTree<'a> {
             a_to_c,
             parent,
             l_col_ptr,
+            ..
         } = self;
         Ok(SymbolicCholesky {
             n,
@@ -410,7 +542,8 @@ impl<'a> SymbolicTree<'a> {
             a_to_c,
             parent,
             l_col_ptr,
-            l_row_idx,
+            l_row_start,
+            l_rows: l_row_idx,
         })
     }
 
@@ -418,12 +551,15 @@ impl<'a> SymbolicTree<'a> {
     /// `scratch` is the real one's above L's rows (a plan measures an analysis this way without
     /// keeping L's pattern).
     pub fn dry_finish(&self, a: CscRef<'_>, scratch: &mut Arena<'_>) -> Result<(), SparseError> {
-        self.rows(a, None, scratch)
+        self.rows(a, &[], None, scratch)
     }
 
+    /// L's rows into `l_row_idx` (`start`: the column starts, empty when each column has its
+    /// own rows), or only walked without it.
     fn rows(
         &self,
         a: CscRef<'_>,
+        start: &[u32],
         l_row_idx: Option<&mut [u32]>,
         scratch: &mut Arena<'_>,
     ) -> Result<(), SparseError> {
@@ -431,7 +567,9 @@ impl<'a> SymbolicTree<'a> {
         let (parent, l_col_ptr) = (&*self.parent, &*self.l_col_ptr);
         if self.c_col_ptr.len() == n + 1 {
             let c = CscRef::pattern(n, self.c_col_ptr, self.c_row_idx);
-            super::scoped(scratch, |s| l_rows(&c, parent, l_col_ptr, l_row_idx, s))
+            super::scoped(scratch, |s| {
+                l_rows(&c, parent, l_col_ptr, start, l_row_idx, s)
+            })
         } else {
             a.validate_upper()?;
             check_shape(&a, n, nnz)?;
@@ -439,7 +577,7 @@ impl<'a> SymbolicTree<'a> {
                 let (cp, ri) = (s.idx(n + 1)?, s.idx(nnz)?);
                 permute_upper(&a, self.iperm, cp, ri, &mut [], s)?;
                 let c = CscRef::pattern(n, cp, ri);
-                l_rows(&c, parent, l_col_ptr, l_row_idx, s)
+                l_rows(&c, parent, l_col_ptr, start, l_row_idx, s)
             })
         }
     }
@@ -462,6 +600,7 @@ fn l_rows(
     c: &CscRef<'_>,
     parent: &[u32],
     l_col_ptr: &[u32],
+    start: &[u32],
     mut l_row_idx: Option<&mut [u32]>,
     s: &mut Arena<'_>,
 ) -> Result<(), SparseError> {
@@ -480,8 +619,13 @@ fn l_rows(
                 if slot >= l_col_ptr[x + 1] as usize {
                     return Err(SparseError::Internal);
                 }
+                // Column x's q-th row; a supernode's columns share their slots ([`LRows`]).
                 if let Some(rows) = l_row_idx.as_deref_mut() {
-                    rows[slot] = k as u32;
+                    let at = match start.get(x) {
+                        Some(&s) => s as usize + (slot - l_col_ptr[x] as usize),
+                        None => slot,
+                    };
+                    *rows.get_mut(at).ok_or(SparseError::Internal)? = k as u32;
                 }
                 l_next[x] += 1;
                 x = parent[x] as usize;
