@@ -51,7 +51,7 @@ const MAX_M: usize = 589;
 
 /// Arena words (8 bytes): the largest plan of the embedded graphs with the image's options, its
 /// planning scratch included (`firmware-sim/tests/cortex_m7.rs` checks this is exactly the plan).
-pub const ARENA_WORDS: usize = 41_583;
+pub const ARENA_WORDS: usize = 38_010;
 
 /// The options the image solves with: the firmware defaults, staircase at r0 = d + 1 only.
 fn options(d: usize) -> Options {
