@@ -32,11 +32,13 @@ const DENSE: u32 = 5;
 /// Number of n-length index arrays (plus one extra slot for the degree-list heads).
 const N_ARRAYS: usize = 15;
 
-/// Size of the quotient-graph array: both triangles' off-diagonals with elbow room for new elements.
+/// Size of the quotient-graph array: both triangles' off-diagonals (at most 2 nnz_upper) and n
+/// of elbow room. The quotient graph never needs more than the original lists (Amestoy, Davis and
+/// Duff 1996: an element's list replaces those of the variables it absorbs), and a new element has
+/// at most n entries, so a compaction always makes room; compaction keeps every list's order, so
+/// the ordering does not depend on this size, only the number of compactions does.
 const fn iw_len(n: usize, nnz_upper: usize) -> usize {
-    let both = nnz_upper.saturating_mul(2);
-    both.saturating_add(both / 5)
-        .saturating_add(n.saturating_mul(2))
+    nnz_upper.saturating_mul(2).saturating_add(n)
 }
 
 /// Index scratch for [`order`] on an n x n upper pattern with `nnz_upper` entries.
