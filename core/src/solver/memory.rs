@@ -14,8 +14,8 @@
 //!   vectors;
 //! - verify(r): Y Q~ (r d n) with data, then (both released) the certificate factor (and its
 //!   analysis, when it is not held);
-//! - escape(r): data at r + 1, the preconditioner factor, the eigen-solver's blocks, and two
-//!   (r + 1) d n points;
+//! - escape(r): data at r + 1, the preconditioner factor, the eigenvector (d n), then the
+//!   eigen-solver's blocks or, after them, two (r + 1) d n points;
 //! - round: data at d, rotations and translations (the cost is summed edge by edge).
 
 use super::{Initialization, Options, Preconditioner};
@@ -232,11 +232,13 @@ impl Footprint {
         } else {
             Req::EMPTY
         };
+        // The eigenvector (d n) outlives the eigen-solver's blocks; the two lifted points come
+        // after them, in the same place.
+        let lifted = self.point(r + 1).and(self.point(r + 1));
         self.data(r + 1)
             .and(pre)
-            .and(eig_req(self.d, self.n, self.eig_block))
-            .and(self.point(r + 1))
-            .and(self.point(r + 1))
+            .and(Req::f64s(self.d * self.n))
+            .and(eig_req(self.d, self.n, self.eig_block).or(lifted))
     }
 
     /// Rounding and translations.

@@ -322,10 +322,9 @@ impl Levels for Phases<'_, '_, '_> {
         let out = in_scope!(arena, |s| {
             let mut dm = data_matrices(trans, d, n, edges, r + 1, &mut s)?;
             let mut pre = precond_factor(*kind, rot, d, n, edges, *shift, 1, &mut s)?;
-            let mut eig = EigScratch::new(d, n, *eig_block, &mut s)?;
-            let up = Shape { r: r + 1, d, n }.len();
-            let y2 = s.f64s(up)?;
-            let dir = s.f64s(up)?;
+            // The eigenvector outlives the eigen-solver's blocks, whose scope the two lifted
+            // points then reuse.
+            let v = s.f64s(d * n)?;
             let mut problem = SeSync {
                 dm: &mut dm,
                 precond: pre.as_mut(),
@@ -334,29 +333,37 @@ impl Levels for Phases<'_, '_, '_> {
                 clock: &mut **clock,
                 deadline_us: *deadline_us,
             };
-            let res = min_eigenpair(
-                &mut problem,
-                lambda,
-                d,
-                n,
-                eig_budget,
-                opts.eig_tol,
-                opts.seed ^ r as u64,
-                counters,
-                &mut eig,
-            )?;
+            let res = in_scope!(s, |e| {
+                let mut eig = EigScratch::new(d, n, *eig_block, &mut e)?;
+                let res = min_eigenpair(
+                    &mut problem,
+                    lambda,
+                    d,
+                    n,
+                    eig_budget,
+                    opts.eig_tol,
+                    opts.seed ^ r as u64,
+                    counters,
+                    &mut eig,
+                )?;
+                v.copy_from_slice(eig.vector());
+                Ok(res)
+            })?;
             if !usable_curvature(res.theta, opts.eta) {
                 return Ok(Escape::Failed {
                     theta: Some(res.theta),
                 });
             }
+            let up = Shape { r: r + 1, d, n }.len();
+            let y2 = s.f64s(up)?;
+            let dir = s.f64s(up)?;
             let lifted = escape_saddle(
                 &mut problem,
                 y,
                 shape,
                 f0,
                 res.theta,
-                eig.vector(),
+                v,
                 opts.rtr.grad_tol,
                 y2,
                 dir,
