@@ -66,18 +66,21 @@ pub fn test_shift(
     }
 }
 
-/// Floating-point floor of a successful shift test: lambda_min of the exactly assembled matrix is at
-/// least minus (the factorization's error bound + the assembly's error bound).
+/// Floating-point floor of a successful shift test, per unit of shift: with rho_i the row floors
+/// of [`Factor::row_floors`] (factorization residual + exact assembly error, row by row), the
+/// exactly assembled matrix M(eta) of the data satisfies M(eta) + diag(rho) >= L D L^T >= 0.
 ///
-/// The factorization part is min(a priori: |dA| <= gamma_c |L||D||L^T| componentwise, Higham
-/// Thm 10.3 with per-row inner-product lengths; a posteriori: the computed residual C - L D L^T in
-/// double-double), since L D L^T with D > 0 is exactly positive semidefinite.
-///
-/// Returns (floor, floor_schur). `floor` bounds the error E of the whole explicit matrix. The Schur
-/// complement S sees it amplified: with rho_t, rho_R bounds on the row sums of E over translation
-/// and rotation rows and `a` >= ||L_r^-1 V_r||_2 (the minimizing translations of a unit rotation
-/// direction have norm <= a), x^T E x >= -(rho_t a^2 + 2 sqrt(rho_t rho_R) a + rho_R) at the
-/// minimizer, so lambda_min(S) >= -(eta + floor_schur) with floor_schur that sum.
+/// Returns (floor, floor_schur), both to be added to eta and multiplied by d n in the bound.
+/// * `floor` = sum_i rho_i / (d n) over all rows: each row's error counted once at unit weight.
+///   For the rotation rows this is exact accounting: tr(diag(rho_R) Z) = sum rho_i for every Z
+///   with unit diagonal (diag(R^T R) = 1), so it replaces d n max_i rho_i. Translation rows are
+///   counted the same way, which does not cover how the Schur complement amplifies them.
+/// * `floor_schur` covers it: for a rotation direction x the minimizing translations t have
+///   ||t|| <= a ||x|| (`amplification` >= ||L_r^-1 V_r||_2), so x^T (S + eta I) x =
+///   z^T M(eta) z >= -sum_t rho_i t_i^2 - sum_R rho_i x_i^2, which is at least
+///   -(max_t rho_i a^2) ||x||^2 - sum_R rho_i x_i^2: the dual bound holds with eta +
+///   floor_schur, floor_schur = max_t rho_i a^2 + sum_R rho_i / (d n) (no cross term: the row
+///   sums already hold it).
 #[allow(clippy::too_many_arguments)]
 pub fn rounding_floor(
     factor: &mut Factor<'_>,
@@ -89,13 +92,13 @@ pub fn rounding_floor(
     amplification: f64,
     enough: f64,
 ) -> (f64, f64) {
-    let fact = factor.backward_error_bound(n, enough);
-    let asm = factor.assembly_error_bound(d, n, edges, lambda, eta);
-    let (rho_t, rho_r) = (fact[0] + asm[0], fact[1] + asm[1]);
+    let dn = (d * n) as f64;
+    let rows = factor.row_floors(d, n, edges, lambda, eta, enough);
     let a = amplification;
-    let schur = rho_r + 2.0 * libm::sqrt(rho_t * rho_r) * a + rho_t * a * a;
+    let floor = (rows.rot_sum + rows.trans_sum) / dn;
+    let schur = rows.rot_sum / dn + rows.trans_max * a * a;
     (
-        crate::matrices::worse(rho_t, rho_r),
+        if floor.is_nan() { f64::INFINITY } else { floor },
         if schur.is_nan() { f64::INFINITY } else { schur },
     )
 }

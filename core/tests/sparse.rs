@@ -1490,5 +1490,38 @@ fn assembly_error_bound_covers_the_exact_assembly_error() {
                 want[b]
             );
         }
+        // A posteriori: the same values bit for bit, and per row at least the exact error (with
+        // the 1e-8 margin `Factor::row_floors` adds for the rounding of the sums), at most the a
+        // priori bound.
+        let mut post = vec![0.0f64; dim];
+        let (pos, values) = f.fill_target();
+        sesync_core::matrices::fill_certificate_with_errors(
+            &pos, d, n, &edges, &lambda, eta, values, &mut post,
+        );
+        for r in 0..dim {
+            for c in 0..dim {
+                let v = pos.position(r, c).map_or(0.0, |k| values[k]);
+                assert_eq!(
+                    v.to_bits(),
+                    fp[(r, c)].to_bits(),
+                    "d {d} n {n}: entry ({r}, {c})"
+                );
+            }
+            assert!(
+                post[r] * (1.0 + 1e-8) >= rows[r],
+                "d {d} n {n}, row {r}: a posteriori {:e} below the exact error {:e}",
+                post[r],
+                rows[r]
+            );
+            let b = usize::from(r >= n);
+            assert!(
+                post[r] <= bound[b],
+                "d {d} n {n}, row {r}: above the a priori bound"
+            );
+        }
+        assert!(
+            post[n..].iter().any(|&e| e > 0.0),
+            "d {d} n {n}: errors found"
+        );
     }
 }

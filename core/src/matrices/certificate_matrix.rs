@@ -2,7 +2,7 @@
 //! eta on the rotation diagonal; and the sums of absolute terms that bound its assembly error.
 
 use super::laplacian::{add_connection_laplacian, add_translation_block};
-use super::pattern::{add, Out, Positions};
+use super::pattern::{add, add_prod, add_prod3, Out, Positions};
 use super::PIN;
 use crate::graph::Edge;
 
@@ -18,7 +18,7 @@ pub fn fill_certificate<P: Positions>(
     eta: f64,
     values: &mut [f64],
 ) {
-    assemble_certificate(p, d, n, edges, lambda, eta, values, false);
+    assemble_certificate(p, d, n, edges, lambda, eta, values, false, None);
 }
 
 /// The certificate matrix's entries as sums of the absolute values of their terms: entry-wise,
@@ -34,7 +34,26 @@ pub fn fill_certificate_abs_terms<P: Positions>(
     eta: f64,
     values: &mut [f64],
 ) {
-    assemble_certificate(p, d, n, edges, lambda, eta, values, true);
+    assemble_certificate(p, d, n, edges, lambda, eta, values, true, None);
+}
+
+/// [`fill_certificate`] (bit for bit the same values), and in `rows` (original order, n + d n
+/// entries, added to) the absolute row sums of the exact assembly error fl(A) - A: every
+/// addition's error by TwoSum and every product's by fma, against the exact matrix of the data
+/// (the edges' f64 measurements, Lambda and eta as given). A posteriori, so usually far below
+/// the a priori gamma_t bound of [`fill_certificate_abs_terms`], which it never exceeds.
+#[allow(clippy::too_many_arguments)]
+pub fn fill_certificate_with_errors<P: Positions>(
+    p: &P,
+    d: usize,
+    n: usize,
+    edges: &[Edge],
+    lambda: &[f64],
+    eta: f64,
+    values: &mut [f64],
+    rows: &mut [f64],
+) {
+    assemble_certificate(p, d, n, edges, lambda, eta, values, false, Some(rows));
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -47,30 +66,37 @@ fn assemble_certificate<P: Positions>(
     eta: f64,
     values: &mut [f64],
     abs: bool,
+    errors: Option<&mut [f64]>,
 ) {
     values.fill(0.0);
-    let values = &mut Out { values, abs };
+    let values = &mut Out {
+        values,
+        abs,
+        errors,
+    };
     add_translation_block(p, n, edges, values);
     add_connection_laplacian(p, d, n, edges, eta, n, values);
     for e in edges {
         let (i, j) = (e.i as usize, e.j as usize);
         // V~ (14): V_ii += tau t^T, V_ji -= tau t^T (rows are translations, pinned row dropped).
         for a in 0..d {
-            let v = e.tau * e.t[a];
+            // fl(-(tau t_a)) = fl((-tau) t_a): rounding to nearest is symmetric.
             if i != PIN {
-                add(p, values, i, n + d * i + a, v);
+                add_prod(p, values, i, n + d * i + a, e.tau, e.t[a]);
             }
             if j != PIN {
-                add(p, values, j, n + d * i + a, -v);
+                add_prod(p, values, j, n + d * i + a, -e.tau, e.t[a]);
             }
             // Sigma~ (15): Sigma_i += tau t t^T.
             for b in a..d {
-                add(
+                add_prod3(
                     p,
                     values,
                     n + d * i + a,
                     n + d * i + b,
-                    e.tau * e.t[a] * e.t[b],
+                    e.tau,
+                    e.t[a],
+                    e.t[b],
                 );
             }
         }

@@ -1,7 +1,7 @@
 //! The factor wrapper: one symbolic analysis and its numeric LDL^T for a fixed pattern, with solve
 //! scratch and the backward-error bounds the certificate's rounding floor is built from.
 
-use super::certificate_matrix::fill_certificate_abs_terms;
+use super::certificate_matrix::{fill_certificate_abs_terms, fill_certificate_with_errors};
 use super::pattern::{build_pattern, kind_dim, Kind};
 use super::MatrixError;
 use crate::graph::Edge;
@@ -207,6 +207,35 @@ impl<'a> Factor<'a> {
     /// The a posteriori residual (about five factorizations' work in double-double) is computed only
     /// when the a priori bound exceeds `enough`.
     pub fn backward_error_bound(&mut self, split: usize, enough: f64) -> [f64; 2] {
+        let n = self.numeric.d().len();
+        let perm = self.symbolic.perm();
+        let block = |k: usize| usize::from(perm[k] as usize >= split);
+        let per_block = |rows: &[f64]| {
+            let mut worst = [0.0f64; 2];
+            for (k, &r) in rows.iter().enumerate() {
+                worst[block(k)] = worse(worst[block(k)], r);
+            }
+            worst
+        };
+        let b1_max = self.a_priori_rows();
+        let a_priori = per_block(&self.work[..n]);
+        let needed = worse(a_priori[0], a_priori[1]) > enough;
+        if needed && self.a_posteriori_rows(b1_max).is_ok() {
+            let a_posteriori = per_block(&self.work[..n]);
+            return [
+                a_priori[0].min(a_posteriori[0]),
+                a_priori[1].min(a_posteriori[1]),
+            ];
+        }
+        a_priori
+    }
+
+    /// A priori bound on each row's absolute sum of the residual C - L D L^T, into `work[..dim]`
+    /// (factor order). Componentwise |dA_ij| <= gamma_{k_ij} (|L||D||L^T|)_ij with k_ij <= (entries
+    /// of row i of L) + 1 (Higham Thm 10.3), so row i of dA sums to at most gamma_{c_i + 1}
+    /// (|L||D||L^T| 1)_i: a per-row gamma. Returns max_i (|L||D||L^T| 1)_i (`work[dim..2 dim]` is
+    /// scratch).
+    fn a_priori_rows(&mut self) -> f64 {
         let lp = self.symbolic.l_col_ptr();
         let (li, lx, dv) = (
             self.numeric.l_row_idx(),
@@ -214,8 +243,6 @@ impl<'a> Factor<'a> {
             self.numeric.d(),
         );
         let n = dv.len();
-        // Componentwise |dA_ij| <= gamma_{k_ij} (|L||D||L^T|)_ij with k_ij <= (entries of row i of L) + 1,
-        // so row i of dA sums to at most gamma_{c_i + 1} (|L||D||L^T| 1)_i: a per-row gamma.
         let (rows, rest) = self.work.split_at_mut(n);
         let arr = &mut rest[..n];
         rows.fill(0.0);
@@ -242,43 +269,94 @@ impl<'a> Factor<'a> {
                 arr[li[p] as usize] += libm::fabs(lx[p]) * tk;
             }
         }
-        // Per block of rows: original index < split ("translation" rows) or not (rotation rows).
-        let perm = self.symbolic.perm();
-        let block = |k: usize| usize::from(perm[k] as usize >= split);
-        let mut a_priori = [0.0f64; 2];
-        let mut b1_max = [0.0f64; 2];
+        let mut b1_max = 0.0f64;
         for i in 0..n {
             let c = rows[i] + 2.0;
             let gamma = c * u / (1.0 - c * u);
-            let b = block(i);
-            a_priori[b] = worse(a_priori[b], gamma * arr[i]);
-            b1_max[b] = worse(b1_max[b], arr[i]);
+            rows[i] = gamma * arr[i];
+            b1_max = worse(b1_max, arr[i]);
         }
-        // A posteriori: the actual residual C - L D L^T, computed in double-double arithmetic
-        // (exact up to 8 u^2 |L||D||L^T|). Usually far below the a priori bound.
-        let (xl, rest) = self.work.split_at_mut(n);
+        b1_max
+    }
+
+    /// The actual residual C - L D L^T's absolute row sums, computed in double-double arithmetic
+    /// (exact up to 8 u^2 |L||D||L^T|, covered with `b1_max` from [`Self::a_priori_rows`]), into
+    /// `work[..dim]` (factor order). Usually far below the a priori bound; needs the copy of A.
+    fn a_posteriori_rows(&mut self, b1_max: f64) -> Result<(), SparseError> {
+        let n = self.numeric.d().len();
+        let (rows, xl) = self.work.split_at_mut(n);
         let (seen, list) = self.iwork.split_at_mut(self.iwork.len() / 2);
-        let mut a_posteriori = [f64::INFINITY; 2];
-        let needed = worse(a_priori[0], a_priori[1]) > enough;
-        if needed
-            && self
-                .numeric
-                .residual_row_sums(&self.symbolic, xl, &mut rest[..n], seen, list)
-                .is_ok()
+        let u = f64::EPSILON * 0.5;
+        let res = self
+            .numeric
+            .residual_row_sums(&self.symbolic, &mut xl[..n], rows, seen, list);
+        for r in rows.iter_mut() {
+            *r += 8.0 * u * u * b1_max;
+        }
+        res
+    }
+
+    /// Rounding floors of the last successful factorization of the certificate matrix (which it
+    /// ends: the assembly is replayed in the factor's storage), row by row. For row i,
+    /// rho_i = (bound on the absolute row sum i of the residual C - L D L^T) + (absolute row sum
+    /// i of the exact assembly error C - M, with M the matrix of the data in exact arithmetic).
+    ///
+    /// Why rows and not one norm: with E = M - L D L^T symmetric, |x^T E x| <= sum_ij |E_ij|
+    /// |x_i| |x_j| <= sum_ij |E_ij| (x_i^2 + x_j^2) / 2 = sum_i (sum_j |E_ij|) x_i^2, so
+    /// M + diag(rho) >= L D L^T >= 0 (D > 0): a diagonal bound, of which the largest row sum (the
+    /// old floor, ||E||_inf >= ||E||_2) is the worst entry. The dual bound weighs the rotation
+    /// rows by diag(R^T R) = 1, so their floors enter summed, not as d n times the largest
+    /// (on long trajectories a few rows near the separators carry most of the residual).
+    ///
+    /// The residual is a posteriori (needs the copy of A) only when the a priori rows sum to more
+    /// than `enough` times d n; the assembly error is always a posteriori (exact up to the sums of
+    /// its absolute values, relatively below 1e-8 for rows of fewer than 1e7 terms).
+    #[allow(clippy::too_many_arguments)]
+    pub fn row_floors(
+        &mut self,
+        d: usize,
+        n: usize,
+        edges: &[Edge],
+        lambda: &[f64],
+        eta: f64,
+        enough: f64,
+    ) -> RowFloors {
+        let dim = self.symbolic.n();
+        let dn = (d * n) as f64;
+        let b1_max = self.a_priori_rows();
+        let a_priori = sum_finite(&self.work[..dim]);
+        if a_priori > enough * dn && self.a_posteriori_rows(b1_max).is_err() {
+            self.a_priori_rows();
+        }
+        let sym = self.symbolic;
+        let (fact, asm) = self.work.split_at_mut(dim);
+        let asm = &mut asm[..dim];
+        asm.fill(0.0);
         {
-            a_posteriori = [0.0; 2];
-            for (k, &r) in rest[..n].iter().enumerate() {
-                let b = block(k);
-                a_posteriori[b] = worse(a_posteriori[b], r);
-            }
-            for b in 0..2 {
-                a_posteriori[b] += 8.0 * u * u * b1_max[b];
+            let (pos, values) = self.numeric.fill_target(&sym);
+            fill_certificate_with_errors(&pos, d, n, edges, lambda, eta, values, asm);
+        }
+        let perm = sym.perm();
+        let mut out = RowFloors::default();
+        for (k, &f) in fact.iter().enumerate() {
+            let orig = perm[k] as usize;
+            let a = asm[orig] * (1.0 + 1e-8);
+            let rho = f + a;
+            out.factorization = add_bound(out.factorization, f);
+            out.assembly = add_bound(out.assembly, a);
+            if orig < n {
+                out.trans_max = worse(out.trans_max, rho);
+                out.trans_sum = add_bound(out.trans_sum, rho);
+            } else {
+                out.rot_max = worse(out.rot_max, rho);
+                out.rot_sum = add_bound(out.rot_sum, rho);
             }
         }
-        [
-            a_priori[0].min(a_posteriori[0]),
-            a_priori[1].min(a_posteriori[1]),
-        ]
+        // The sums of floors are themselves rounded: relatively by less than dim u.
+        let margin = 1.0 + 2.0 * dim as f64 * f64::EPSILON;
+        out.trans_sum *= margin;
+        out.rot_sum *= margin;
+        out
     }
 
     /// Bound on ||A_fp - A||_2 for the certificate matrix A assembled in floating point (A_fp):
@@ -367,6 +445,38 @@ impl<'a> Factor<'a> {
         self.numeric
             .solve_in_place(&self.symbolic, x, nrhs, self.work)
     }
+}
+
+/// The rounding floors of one factorization of the certificate matrix, from its rows (see
+/// [`Factor::row_floors`]): rho_i bounds row i's absolute sum of the error between the exact
+/// matrix and L D L^T.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RowFloors {
+    /// The largest rho_i over the translation rows.
+    pub trans_max: f64,
+    /// Sum of rho_i over the translation rows.
+    pub trans_sum: f64,
+    /// The largest rho_i over the rotation rows.
+    pub rot_max: f64,
+    /// Sum of rho_i over the rotation rows.
+    pub rot_sum: f64,
+    /// The factorization residual's part, summed over all rows.
+    pub factorization: f64,
+    /// The assembly error's part, summed over all rows.
+    pub assembly: f64,
+}
+
+/// Sum of non-negative bounds where NaN (a bound that could not be computed) is infinite.
+fn add_bound(sum: f64, x: f64) -> f64 {
+    if x.is_nan() || sum.is_nan() {
+        f64::INFINITY
+    } else {
+        sum + x
+    }
+}
+
+fn sum_finite(v: &[f64]) -> f64 {
+    v.iter().fold(0.0, |s, &x| add_bound(s, x))
 }
 
 /// The larger of two error bounds, where NaN (a bound that could not be computed) is infinite:

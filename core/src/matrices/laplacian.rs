@@ -1,14 +1,18 @@
 //! The connection Laplacian L(G~rho) (13) and the translational Laplacian L(W^tau) (12a): their
 //! values in the patterns, the product with L(G~rho) edge by edge, and bounds on its spectrum.
 
-use super::pattern::{add, Out, Positions};
+use super::pattern::{add, add_prod, Out, Positions};
 use super::PIN;
 use crate::graph::Edge;
 
 /// Values of L(W^tau) (12a) with vertex PIN pinned to the identity.
 pub fn fill_translational<P: Positions>(p: &P, n: usize, edges: &[Edge], values: &mut [f64]) {
     values.fill(0.0);
-    let values = &mut Out { values, abs: false };
+    let values = &mut Out {
+        values,
+        abs: false,
+        errors: None,
+    };
     add_translation_block(p, n, edges, values);
 }
 
@@ -51,12 +55,13 @@ pub(super) fn add_connection_laplacian<P: Positions>(
             add(p, values, off + d * j + a, off + d * j + a, e.kappa);
             for b in 0..d {
                 // Block (i, j) is -kappa R~_ij; the upper-triangle entry is the same number either way.
-                add(
+                add_prod(
                     p,
                     values,
                     off + d * i + a,
                     off + d * j + b,
-                    -e.kappa * e.rot(d, a, b),
+                    -e.kappa,
+                    e.rot(d, a, b),
                 );
             }
         }
@@ -78,7 +83,11 @@ pub fn fill_rotational<P: Positions>(
     values: &mut [f64],
 ) {
     values.fill(0.0);
-    let values = &mut Out { values, abs: false };
+    let values = &mut Out {
+        values,
+        abs: false,
+        errors: None,
+    };
     add_connection_laplacian(p, d, 0, edges, shift, n, values);
 }
 
@@ -91,7 +100,11 @@ pub fn fill_rotational_pinned<P: Positions>(
     values: &mut [f64],
 ) {
     values.fill(0.0);
-    let values = &mut Out { values, abs: false };
+    let values = &mut Out {
+        values,
+        abs: false,
+        errors: None,
+    };
     for e in edges {
         let (i, j) = (e.i as usize, e.j as usize);
         for a in 0..d {
@@ -103,7 +116,7 @@ pub fn fill_rotational_pinned<P: Positions>(
             }
             if i != PIN && j != PIN {
                 for b in 0..d {
-                    add(p, values, d * i + a, d * j + b, -e.kappa * e.rot(d, a, b));
+                    add_prod(p, values, d * i + a, d * j + b, -e.kappa, e.rot(d, a, b));
                 }
             }
         }

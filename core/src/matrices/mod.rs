@@ -16,9 +16,11 @@ mod incidence;
 mod laplacian;
 mod pattern;
 
-pub use certificate_matrix::{fill_certificate, fill_certificate_abs_terms};
+pub use certificate_matrix::{
+    fill_certificate, fill_certificate_abs_terms, fill_certificate_with_errors,
+};
 pub use data::{objective, DataMatrices};
-pub use factor::{worse, Analysis, Factor, FactorSizes};
+pub use factor::{worse, Analysis, Factor, FactorSizes, RowFloors};
 pub use incidence::{
     omega_diagonal, reduced_incidence, reduced_incidence_req, t_tilde, t_tilde_req,
 };
