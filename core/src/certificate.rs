@@ -8,7 +8,7 @@
 //! [`MAX_EIG_BLOCK`] = 5 from `Options::eig_block_size`, default 1) finds the direction of negative
 //! curvature that the staircase uses to escape the saddle.
 
-use crate::matrices::{fill_certificate, Factor};
+use crate::matrices::{fill_certificate, fill_certificate_eps, Factor, RowFloors};
 use crate::sparse::SparseError;
 use crate::stiefel::{inner, sub_block_products, Rng, Shape};
 use crate::trust_region::{Counters, OptError, Problem};
@@ -26,6 +26,8 @@ pub enum ShiftTest {
         /// The floor carried through the Schur complement onto S itself: with it added to eta,
         /// lambda_min(S) >= -(eta + floor_schur) holds for the exactly assembled data.
         floor_schur: f64,
+        /// The row floors both come from (all zero when no floor was asked for).
+        rows: RowFloors,
     },
     /// A non-positive pivot at this (original) column: S + eta I is not positive definite.
     Failed {
@@ -51,14 +53,17 @@ pub fn test_shift(
     fill_certificate(&sym, d, n, edges, lambda, eta, values);
     match factor.factor() {
         Ok(()) => {
-            let (floor, floor_schur) = match floor {
-                Some((a, enough)) => rounding_floor(factor, d, n, edges, lambda, eta, a, enough),
-                None => (0.0, 0.0),
+            let (floor, floor_schur, rows) = match floor {
+                Some((a, enough)) => {
+                    rounding_floor_rows(factor, d, n, edges, lambda, eta, a, enough)
+                }
+                None => (0.0, 0.0, RowFloors::default()),
             };
             Ok(ShiftTest::Proven {
                 eta,
                 floor,
                 floor_schur,
+                rows,
             })
         }
         Err(SparseError::NotPositiveDefinite { column }) => Ok(ShiftTest::Failed { column }),
@@ -92,15 +97,77 @@ pub fn rounding_floor(
     amplification: f64,
     enough: f64,
 ) -> (f64, f64) {
+    let (floor, schur, _) =
+        rounding_floor_rows(factor, d, n, edges, lambda, eta, amplification, enough);
+    (floor, schur)
+}
+
+/// [`rounding_floor`], with the row floors it comes from.
+#[allow(clippy::too_many_arguments)]
+pub fn rounding_floor_rows(
+    factor: &mut Factor<'_>,
+    d: usize,
+    n: usize,
+    edges: &[crate::graph::Edge],
+    lambda: &[f64],
+    eta: f64,
+    amplification: f64,
+    enough: f64,
+) -> (f64, f64, RowFloors) {
     let dn = (d * n) as f64;
-    let rows = factor.row_floors(d, n, edges, lambda, eta, enough);
+    let rows = factor.row_floors(d, n, edges, lambda, eta, 0.0, enough);
     let a = amplification;
     let floor = (rows.rot_sum + rows.trans_sum) / dn;
     let schur = rows.rot_sum / dn + rows.trans_max * a * a;
     (
         if floor.is_nan() { f64::INFINITY } else { floor },
         if schur.is_nan() { f64::INFINITY } else { schur },
+        rows,
     )
+}
+
+/// A shift test that is rigorous in floating point (issue #9, item 5): factor the certificate
+/// matrix with `eps` subtracted from its translation diagonal. Returns the row floors of that
+/// factorization when it succeeds and every translation row's floor is at most `eps`; then, with
+/// M(eta) the exact matrix of the data (exact L_r, V_r, S22, Lambda as given),
+///
+///   S + eta I + diag(rho_R) >= 0  exactly,  so  p*_SDP >= tr(Lambda) - eta d n - sum_R rho_i.
+///
+/// Proof: the factored C is fl(M(eta) - diag(eps I, 0)) = M(eta) - diag(eps I, 0) + E_a, with
+/// E_a the assembly error (the subtraction's rounding included: it is one more term of the fill),
+/// and L D L^T = C - R with D > 0. So M(eta) = L D L^T + diag(eps I, 0) + R - E_a, and with the
+/// row bound x^T (R - E_a) x >= -sum_i rho_i x_i^2 ([`Factor::row_floors`]),
+/// M(eta) >= diag((eps - rho_t) I, -rho_R) >= diag(0, -rho_R) when rho_t <= eps. L_r is positive
+/// definite (connected graph, tau > 0), so the Schur complement of M(eta) + diag(0, rho_R) onto
+/// the rotations, S + eta I + diag(rho_R), is positive semidefinite; and tr(diag(rho_R) Z) =
+/// sum_R rho_i for every Z with unit diagonal. The Schur complement's amplification of the
+/// translational error is carried by the factorization itself: it succeeds only when eta covers
+/// eps ||L_r^-1 V_r x||^2 in the directions x where S is small, not the worst case over all x.
+/// `enough` as in [`Factor::row_floors`] (0 forces the a posteriori residual when possible).
+#[allow(clippy::too_many_arguments)]
+pub fn rigorous_shift_test(
+    factor: &mut Factor<'_>,
+    d: usize,
+    n: usize,
+    edges: &[crate::graph::Edge],
+    lambda: &[f64],
+    eta: f64,
+    eps: f64,
+    enough: f64,
+) -> Result<Option<RowFloors>, SparseError> {
+    if !(eps > 0.0 && eps.is_finite()) {
+        return Ok(None);
+    }
+    let (sym, values) = factor.fill_target();
+    fill_certificate_eps(&sym, d, n, edges, lambda, eta, eps, values);
+    match factor.factor() {
+        Ok(()) => {
+            let rows = factor.row_floors(d, n, edges, lambda, eta, eps, enough);
+            Ok((rows.trans_max <= eps && rows.rot_sum.is_finite()).then_some(rows))
+        }
+        Err(SparseError::NotPositiveDefinite { .. }) => Ok(None),
+        Err(e) => Err(e),
+    }
 }
 
 /// Largest LOBPCG block: the Rayleigh-Ritz basis [X, W, P] has 3 b <= [`crate::dense::MAX_SMALL`]

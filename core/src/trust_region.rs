@@ -109,6 +109,8 @@ pub struct Counters {
     pub eig_iterations: u64,
     /// Numeric factorizations of the certificate matrix (shift tests).
     pub certificate_factorizations: u64,
+    /// Of those, the ones for the rigorous bound (not counted in `certificate_factorizations`).
+    pub rigorous_factorizations: u64,
 }
 
 /// Why the trust region stopped.

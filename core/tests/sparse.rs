@@ -1496,7 +1496,7 @@ fn assembly_error_bound_covers_the_exact_assembly_error() {
         let mut post = vec![0.0f64; dim];
         let (pos, values) = f.fill_target();
         sesync_core::matrices::fill_certificate_with_errors(
-            &pos, d, n, &edges, &lambda, eta, values, &mut post,
+            &pos, d, n, &edges, &lambda, eta, 0.0, values, &mut post,
         );
         for r in 0..dim {
             for c in 0..dim {

@@ -64,6 +64,7 @@ mod tests {
 }
 
 pub mod dense;
+pub mod drive;
 pub mod random;
 /// The interior-point SDP reference (Clarabel + system OpenBLAS): `--features sdp`.
 #[cfg(feature = "sdp")]

@@ -131,9 +131,12 @@ fn campaign(seeds: u64, sizes: &[usize], max_missed: usize) -> usize {
                     let seed = 10_000 * d as u64 + 1000 * li as u64 + 100 * family as u64 + s;
                     let g = instance(family, d, level, n, seed);
                     let what = format!("{} {family:?} d={d} n={n} seed={seed}", level.name);
-                    let r = solve_graph(&g.graph(), &Options::default())
-                        .expect("solver runs")
-                        .report;
+                    // With the rigorous tries, so that rigorous_lower_bound is the factorized one.
+                    let opts = Options {
+                        rigorous_tries: 6,
+                        ..Options::default()
+                    };
+                    let r = solve_graph(&g.graph(), &opts).expect("solver runs").report;
                     let sdp = solve_sdp_graph(d, n, &g.edges, &sdp_opts);
                     assert!(sdp.solved(), "oracle failed on {what}: {:?}", sdp.status);
                     let t = &mut table[li].1;

@@ -18,7 +18,24 @@ pub fn fill_certificate<P: Positions>(
     eta: f64,
     values: &mut [f64],
 ) {
-    assemble_certificate(p, d, n, edges, lambda, eta, values, false, None);
+    assemble_certificate(p, d, n, edges, lambda, eta, 0.0, values, false, None);
+}
+
+/// [`fill_certificate`] with `eps` subtracted from every translation diagonal entry (the pinned
+/// one included, which stays decoupled): the matrix whose factorization proves the rigorous
+/// bound ([`crate::certificate::rigorous_shift_test`]).
+#[allow(clippy::too_many_arguments)]
+pub fn fill_certificate_eps<P: Positions>(
+    p: &P,
+    d: usize,
+    n: usize,
+    edges: &[Edge],
+    lambda: &[f64],
+    eta: f64,
+    eps: f64,
+    values: &mut [f64],
+) {
+    assemble_certificate(p, d, n, edges, lambda, eta, eps, values, false, None);
 }
 
 /// The certificate matrix's entries as sums of the absolute values of their terms: entry-wise,
@@ -34,13 +51,13 @@ pub fn fill_certificate_abs_terms<P: Positions>(
     eta: f64,
     values: &mut [f64],
 ) {
-    assemble_certificate(p, d, n, edges, lambda, eta, values, true, None);
+    assemble_certificate(p, d, n, edges, lambda, eta, 0.0, values, true, None);
 }
 
-/// [`fill_certificate`] (bit for bit the same values), and in `rows` (original order, n + d n
+/// [`fill_certificate_eps`] (bit for bit the same values), and in `rows` (original order, n + d n
 /// entries, added to) the absolute row sums of the exact assembly error fl(A) - A: every
 /// addition's error by TwoSum and every product's by fma, against the exact matrix of the data
-/// (the edges' f64 measurements, Lambda and eta as given). A posteriori, so usually far below
+/// (the edges' f64 measurements, Lambda, eta and eps as given). A posteriori, so usually far below
 /// the a priori gamma_t bound of [`fill_certificate_abs_terms`], which it never exceeds.
 #[allow(clippy::too_many_arguments)]
 pub fn fill_certificate_with_errors<P: Positions>(
@@ -50,10 +67,11 @@ pub fn fill_certificate_with_errors<P: Positions>(
     edges: &[Edge],
     lambda: &[f64],
     eta: f64,
+    eps: f64,
     values: &mut [f64],
     rows: &mut [f64],
 ) {
-    assemble_certificate(p, d, n, edges, lambda, eta, values, false, Some(rows));
+    assemble_certificate(p, d, n, edges, lambda, eta, eps, values, false, Some(rows));
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -64,6 +82,7 @@ fn assemble_certificate<P: Positions>(
     edges: &[Edge],
     lambda: &[f64],
     eta: f64,
+    eps: f64,
     values: &mut [f64],
     abs: bool,
     errors: Option<&mut [f64]>,
@@ -75,6 +94,11 @@ fn assemble_certificate<P: Positions>(
         errors,
     };
     add_translation_block(p, n, edges, values);
+    if eps != 0.0 {
+        for k in 0..n {
+            add(p, values, k, k, -eps);
+        }
+    }
     add_connection_laplacian(p, d, n, edges, eta, n, values);
     for e in edges {
         let (i, j) = (e.i as usize, e.j as usize);

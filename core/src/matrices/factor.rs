@@ -310,7 +310,8 @@ impl<'a> Factor<'a> {
     ///
     /// The residual is a posteriori (needs the copy of A) only when the a priori rows sum to more
     /// than `enough` times d n; the assembly error is always a posteriori (exact up to the sums of
-    /// its absolute values, relatively below 1e-8 for rows of fewer than 1e7 terms).
+    /// its absolute values, relatively below 1e-8 for rows of fewer than 1e7 terms). `eps` is the
+    /// translation diagonal's shift the matrix was filled with ([`fill_certificate_eps`]).
     #[allow(clippy::too_many_arguments)]
     pub fn row_floors(
         &mut self,
@@ -319,14 +320,17 @@ impl<'a> Factor<'a> {
         edges: &[Edge],
         lambda: &[f64],
         eta: f64,
+        eps: f64,
         enough: f64,
     ) -> RowFloors {
         let dim = self.symbolic.n();
         let dn = (d * n) as f64;
         let b1_max = self.a_priori_rows();
         let a_priori = sum_finite(&self.work[..dim]);
-        if a_priori > enough * dn && self.a_posteriori_rows(b1_max).is_err() {
+        let mut a_posteriori = a_priori > enough * dn;
+        if a_posteriori && self.a_posteriori_rows(b1_max).is_err() {
             self.a_priori_rows();
+            a_posteriori = false;
         }
         let sym = self.symbolic;
         let (fact, asm) = self.work.split_at_mut(dim);
@@ -334,10 +338,13 @@ impl<'a> Factor<'a> {
         asm.fill(0.0);
         {
             let (pos, values) = self.numeric.fill_target(&sym);
-            fill_certificate_with_errors(&pos, d, n, edges, lambda, eta, values, asm);
+            fill_certificate_with_errors(&pos, d, n, edges, lambda, eta, eps, values, asm);
         }
         let perm = sym.perm();
-        let mut out = RowFloors::default();
+        let mut out = RowFloors {
+            a_posteriori,
+            ..RowFloors::default()
+        };
         for (k, &f) in fact.iter().enumerate() {
             let orig = perm[k] as usize;
             let a = asm[orig] * (1.0 + 1e-8);
@@ -464,6 +471,8 @@ pub struct RowFloors {
     pub factorization: f64,
     /// The assembly error's part, summed over all rows.
     pub assembly: f64,
+    /// Whether the residual's part is the computed residual (else the a priori bound).
+    pub a_posteriori: bool,
 }
 
 /// Sum of non-negative bounds where NaN (a bound that could not be computed) is infinite.

@@ -17,7 +17,8 @@ mod laplacian;
 mod pattern;
 
 pub use certificate_matrix::{
-    fill_certificate, fill_certificate_abs_terms, fill_certificate_with_errors,
+    fill_certificate, fill_certificate_abs_terms, fill_certificate_eps,
+    fill_certificate_with_errors,
 };
 pub use data::{objective, DataMatrices};
 pub use factor::{worse, Analysis, Factor, FactorSizes, RowFloors};

@@ -2,9 +2,9 @@
 //! the bound F(Y) - (eta + floor) d n it gives (notes-certificate.md).
 
 use super::{Options, SolveError};
-use crate::certificate::{rounding_floor, test_shift, ShiftTest};
+use crate::certificate::{rigorous_shift_test, rounding_floor_rows, test_shift, ShiftTest};
 use crate::graph::Edge;
-use crate::matrices::Factor;
+use crate::matrices::{Factor, RowFloors};
 
 /// The certificate factor of a bound phase and the Lambda blocks it is assembled with.
 pub(super) struct Certificate<'s, 'f> {
@@ -19,6 +19,8 @@ pub(super) struct Bound {
     pub proven_eta: f64,
     pub floor: f64,
     pub rigorous_lower_bound: f64,
+    /// The rigorous bound is within the allowed gap of the cost.
+    pub rigorous_certified: bool,
     /// S + target I failed to factor (target: the shift the gap tolerance needs): the bound is
     /// limited by lambda_min(S) < -target at this point, not by the floor.
     pub shift_limited: bool,
@@ -30,6 +32,7 @@ impl Bound {
         proven_eta: f64::INFINITY,
         floor: 0.0,
         rigorous_lower_bound: f64::NEG_INFINITY,
+        rigorous_certified: false,
         shift_limited: false,
     };
 }
@@ -41,6 +44,7 @@ pub(super) struct Proof {
     pub eta: f64,
     pub floor: f64,
     pub floor_schur: f64,
+    pub rows: RowFloors,
 }
 
 /// The gap budget's room beside the rounding gap: eta d n + floor d n + (cost - F(Y)) <= allowed,
@@ -178,6 +182,7 @@ pub(super) fn best_bound(
     amplification: f64,
     proof: Option<Proof>,
     factorizations: &mut u64,
+    rigorous_tests: &mut u64,
 ) -> Result<Bound, SolveError> {
     let dn = (d * n) as f64;
     let room = room(allowed, sdp_value, cost);
@@ -202,19 +207,19 @@ pub(super) fn best_bound(
     };
     // The floor of the explicit matrix is what the bound uses; the floor carried through the Schur
     // complement by norm bounds (floor_schur) is fully rigorous but far looser, reported apart.
-    let (floor, floor_schur) = match proof.filter(|p| p.eta == eta && search.last.is_none()) {
+    let (floor, floor_schur, rows) = match proof.filter(|p| p.eta == eta && search.last.is_none()) {
         // The staircase's own factorization at this shift and point gave its floor.
-        Some(p) => (p.floor, p.floor_schur),
+        Some(p) => (p.floor, p.floor_schur, p.rows),
         None => {
-            // The floor belongs to the factorization at `eta`: refactor only if another one came
-            // after (deterministic: it succeeds again).
+            // The floor belongs to the factorization at `eta`: refactor only if another one
+            // came after (deterministic: it succeeds again).
             if search.last != Some(eta) && !search.test(eta, cert)? {
                 return Ok(Bound::NONE);
             }
             // A floor below half of what the budget leaves beside eta needs no a posteriori
             // residual.
             let enough = enough_floor(allowed, sdp_value, cost, dn, eta);
-            rounding_floor(
+            rounding_floor_rows(
                 cert.factor,
                 d,
                 n,
@@ -226,7 +231,7 @@ pub(super) fn best_bound(
             )
         }
     };
-    let mut bound = (eta + floor, floor, eta + floor_schur);
+    let mut bound = (eta + floor, floor, floor_schur, eta, rows);
     // If the floor pushed the bound past the budget, try once more with the floor taken off the
     // shift (the floor hardly depends on the shift).
     let eta2 = room / dn - 1.1 * floor;
@@ -236,6 +241,7 @@ pub(super) fn best_bound(
             eta,
             floor,
             floor_schur,
+            rows,
         } = test_shift(
             cert.factor,
             d,
@@ -248,15 +254,121 @@ pub(super) fn best_bound(
         .map_err(SolveError::Sparse)?
         {
             if eta + floor < bound.0 {
-                bound = (eta + floor, floor, eta + floor_schur);
+                bound = (eta + floor, floor, floor_schur, eta, rows);
             }
         }
     }
+    let lower_bound = sdp_value - bound.0 * dn;
+    // The rigorous bound by norms, and, once the bound closes the gap (the verification ends
+    // there), by the factorization with the translational floor subtracted: the larger is kept.
+    let mut rigorous = dual_value_below(cert.lambda, d, n, bound.2 * dn, bound.3, dn);
+    if cost - lower_bound <= allowed && opts.rigorous_tries > 0 {
+        if let Some((eta_r, rows)) =
+            rigorous_shift(cert, d, n, edges, opts, bound.3, bound.4, rigorous_tests)?
+        {
+            rigorous = rigorous.max(dual_value_below(cert.lambda, d, n, rows.rot_sum, eta_r, dn));
+        }
+    }
     Ok(Bound {
-        lower_bound: sdp_value - bound.0 * dn,
+        lower_bound,
         proven_eta: bound.0,
         floor: bound.1,
-        rigorous_lower_bound: sdp_value - bound.2 * dn,
+        rigorous_lower_bound: rigorous,
+        rigorous_certified: verified && cost - rigorous <= allowed,
         shift_limited: search.target_failed,
     })
+}
+
+/// The rigorous shift test ([`rigorous_shift_test`]) at eta, then at 4 eta, 16 eta, ... (at most
+/// `opts.rigorous_tries` tests), with eps twice the translation rows' largest floor. The floor is
+/// first the bound's own (`base`, free); when that fails and `base` was the a priori bound, the
+/// factorization at eta is redone once for its a posteriori floor (needs the copy of A: on large
+/// 3D graphs this residual costs several factorizations, so it is not the first try), which is
+/// usually far smaller, and the tests start again at eta. A test fails when the Schur complement
+/// amplifies eps beyond the shift, which grows with the translations' extent.
+#[allow(clippy::too_many_arguments)]
+fn rigorous_shift(
+    cert: &mut Certificate<'_, '_>,
+    d: usize,
+    n: usize,
+    edges: &[Edge],
+    opts: &Options,
+    eta: f64,
+    base: RowFloors,
+    tests: &mut u64,
+) -> Result<Option<(f64, RowFloors)>, SolveError> {
+    let mut base = base;
+    let mut eta_r = eta;
+    let mut escalated = base.a_posteriori;
+    let mut left = opts.rigorous_tries;
+    while left > 0 {
+        left -= 1;
+        *tests += 1;
+        // The test's residual a posteriori exactly when the base's was, so the floors compare.
+        let enough = if base.a_posteriori {
+            0.0
+        } else {
+            f64::INFINITY
+        };
+        let eps = 2.0 * base.trans_max;
+        if let Some(rows) =
+            rigorous_shift_test(cert.factor, d, n, edges, cert.lambda, eta_r, eps, enough)
+                .map_err(SolveError::Sparse)?
+        {
+            return Ok(Some((eta_r, rows)));
+        }
+        if !escalated && left > 0 {
+            escalated = true;
+            left -= 1;
+            *tests += 1;
+            let plain = test_shift(cert.factor, d, n, edges, cert.lambda, eta, None)
+                .map_err(SolveError::Sparse)?;
+            if !matches!(plain, ShiftTest::Proven { .. }) {
+                return Ok(None);
+            }
+            let post = cert
+                .factor
+                .row_floors(d, n, edges, cert.lambda, eta, 0.0, 0.0);
+            if post.a_posteriori {
+                base = post;
+                eta_r = eta;
+                continue;
+            }
+        }
+        eta_r *= 4.0;
+    }
+    Ok(None)
+}
+
+/// A number at most tr(Lambda) - (eta d n + floor) exactly, Lambda's f64 blocks as given: the
+/// dual bound's value (tr(Lambda) equals F(Y) in exact arithmetic, but the certificate proves a
+/// bound on the trace of the Lambda it was assembled with). The trace is summed in double-double
+/// (error below (dn u)^2 sum |Lambda_ii|); the margin of 4u on the magnitudes covers the shift's
+/// product and the three roundings after it.
+fn dual_value_below(lambda: &[f64], d: usize, n: usize, floor: f64, eta: f64, dn: f64) -> f64 {
+    let (mut hi, mut lo, mut abs) = (0.0f64, 0.0f64, 0.0f64);
+    for k in 0..n {
+        for a in 0..d {
+            let x = lambda
+                .get(k * d * d + a * d + a)
+                .copied()
+                .unwrap_or(f64::NAN);
+            let s = hi + x;
+            let bv = s - hi;
+            lo += (hi - (s - bv)) + (x - bv);
+            hi = s;
+            abs += libm::fabs(x);
+        }
+    }
+    let u = f64::EPSILON * 0.5;
+    let g = dn * u / (1.0 - dn * u);
+    let shift = eta * dn + floor;
+    let v = (hi - shift) + lo;
+    let margin = 4.0 * u * (libm::fabs(hi) + shift + libm::fabs(lo)) + 2.0 * g * g * abs;
+    let out = v - margin;
+    if out.is_nan() {
+        f64::NEG_INFINITY
+    } else {
+        out
+    }
 }

@@ -173,6 +173,7 @@ fn combine(a: Report, b: Report) -> Report {
     counters.q_products += b.counters.q_products;
     counters.eig_iterations += b.counters.eig_iterations;
     counters.certificate_factorizations += b.counters.certificate_factorizations;
+    counters.rigorous_factorizations += b.counters.rigorous_factorizations;
     let timings = Timings {
         init_us: a.timings.init_us + b.timings.init_us,
         optimize_us: a.timings.optimize_us + b.timings.optimize_us,
@@ -191,6 +192,7 @@ fn combine(a: Report, b: Report) -> Report {
         proven_eta: a.proven_eta.max(b.proven_eta),
         rounding_floor: a.rounding_floor.max(b.rounding_floor),
         rigorous_lower_bound: a.rigorous_lower_bound + b.rigorous_lower_bound,
+        rigorous_certified: a.rigorous_certified && b.rigorous_certified,
         polish_rounds: a.polish_rounds.max(b.polish_rounds),
         gap,
         relative_gap,

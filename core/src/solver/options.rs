@@ -63,6 +63,14 @@ pub struct Options {
     /// held while the trust region runs: less memory at the optimize phase's peak, one more
     /// analysis per verification. Off in [`Options::firmware`].
     pub hold_certificate_analysis: bool,
+    /// Shifts the rigorous bound tries (eta, 4 eta, 16 eta, ...; one factorization each, no
+    /// memory beyond the certificate factor's) once the bound closes the gap: the factorization
+    /// with the translational floor subtracted, which proves `rigorous_lower_bound` in floating
+    /// point ([`crate::certificate::rigorous_shift_test`]). Non-zero also makes the bound's
+    /// residual a posteriori (with [`Options::residual_copy`]), which the subtracted floor is
+    /// taken from. Default 0 (the norm bound alone): the tries cost 20-45% more solve time on the
+    /// large datasets (measured in the README).
+    pub rigorous_tries: usize,
 }
 
 impl Default for Options {
@@ -85,6 +93,7 @@ impl Default for Options {
             memory_limit: usize::MAX,
             residual_copy: true,
             hold_certificate_analysis: true,
+            rigorous_tries: 0,
         }
     }
 }

@@ -272,6 +272,7 @@ impl Levels for Phases<'_, '_, '_> {
                 eta,
                 floor,
                 floor_schur,
+                rows,
             } = test_shift(c.factor, d, n, edges, c.lambda, aim, floor)?
             {
                 return Ok((
@@ -280,6 +281,7 @@ impl Levels for Phases<'_, '_, '_> {
                         eta,
                         floor,
                         floor_schur,
+                        rows,
                     }),
                 ));
             }

@@ -72,8 +72,14 @@ pub struct Report {
     /// The part of `proven_eta` that bounds the factorization's rounding error.
     pub rounding_floor: f64,
     /// A lower bound that also covers the amplification of translational rounding through the
-    /// Schur complement (by norm bounds): fully rigorous in floating point, usually far looser.
+    /// Schur complement: fully rigorous in floating point. From a factorization with the
+    /// translational floor subtracted when the bound closed the gap (as tight as `lower_bound` on
+    /// graphs of small extent, looser on long outdoor trajectories), else by norm bounds (far
+    /// looser).
     pub rigorous_lower_bound: f64,
+    /// `sdp_certified` and `cost - rigorous_lower_bound <= allowed_gap`: proven globally optimal
+    /// within the gap tolerance in floating point, the Schur complement's amplification included.
+    pub rigorous_certified: bool,
     /// Tighter trust-region rounds run to sharpen the bound.
     pub polish_rounds: usize,
     /// cost - lower_bound.
@@ -111,6 +117,7 @@ impl Report {
         proven_eta: 0.0,
         rounding_floor: 0.0,
         rigorous_lower_bound: 0.0,
+        rigorous_certified: true,
         polish_rounds: 0,
         gap: 0.0,
         relative_gap: 0.0,
@@ -130,6 +137,7 @@ impl Report {
         proven_eta: f64::INFINITY,
         rounding_floor: 0.0,
         rigorous_lower_bound: f64::NEG_INFINITY,
+        rigorous_certified: false,
         polish_rounds: 0,
         gap: f64::INFINITY,
         relative_gap: f64::INFINITY,
@@ -145,6 +153,7 @@ impl Report {
             q_products: 0,
             eig_iterations: 0,
             certificate_factorizations: 0,
+            rigorous_factorizations: 0,
         },
         factors: [FactorSizes {
             dim: 0,

@@ -64,6 +64,9 @@ impl Estimate {
             proven_eta: self.bound.proven_eta,
             rounding_floor: self.bound.floor,
             rigorous_lower_bound: self.bound.rigorous_lower_bound,
+            rigorous_certified: sdp_certified
+                && self.bound.rigorous_certified
+                && self.cost - self.bound.rigorous_lower_bound <= self.allowed,
             polish_rounds: self.polish,
             gap,
             relative_gap: gap / libm::fabs(self.cost).max(1e-300),
@@ -118,6 +121,7 @@ pub(super) fn verify_and_round(
         let allowed = opts.allowed_gap(cost);
         let proof = phases.proof;
         let tests = &mut counters.certificate_factorizations;
+        let rigorous_tests = &mut counters.rigorous_factorizations;
         let bound = phases.with_certificate(|c| {
             best_bound(
                 c,
@@ -133,6 +137,7 @@ pub(super) fn verify_and_round(
                 amplification,
                 proof,
                 tests,
+                rigorous_tests,
             )
         })?;
         let mut estimate = Estimate {

@@ -82,6 +82,11 @@ struct SolverArgs {
     /// LOBPCG block size for the saddle-escape eigen-solver (1 to 5).
     #[arg(long, default_value_t = Options::default().eig_block_size)]
     eig_block: usize,
+    /// Also prove the bound rigorously in floating point (Schur complement amplification
+    /// included): up to this many more factorizations of the certificate matrix (shifts eta,
+    /// 4 eta, 16 eta, ...), reported as rigorous_lower_bound and rigorous_certified.
+    #[arg(long, default_value_t = Options::default().rigorous_tries)]
+    rigorous: usize,
 }
 
 impl SolverArgs {
@@ -99,6 +104,7 @@ impl SolverArgs {
             gap_tol: self.gap_tol,
             eig_block_size: self.eig_block,
             preconditioner: self.preconditioner,
+            rigorous_tries: self.rigorous,
             ..Default::default()
         };
         if let Some(seed) = self.random_init {
