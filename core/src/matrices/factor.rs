@@ -347,6 +347,9 @@ impl<'a> Factor<'a> {
         };
         for (k, &f) in fact.iter().enumerate() {
             let orig = perm[k] as usize;
+            // Both row sums were accumulated in f64 (relatively below 1e-8 for rows of fewer
+            // than 1e7 terms).
+            let f = f * (1.0 + 1e-8);
             let a = asm[orig] * (1.0 + 1e-8);
             let rho = f + a;
             out.factorization = add_bound(out.factorization, f);
@@ -366,7 +369,9 @@ impl<'a> Factor<'a> {
         out
     }
 
-    /// Bound on ||A_fp - A||_2 for the certificate matrix A assembled in floating point (A_fp):
+    /// A priori bound on ||A_fp - A||_2 for the certificate matrix A assembled in floating point
+    /// (A_fp); the floor uses the a posteriori errors of [`Self::row_floors`], which never exceed
+    /// it (tested), and this stays as their reference:
     /// entry-wise |error| <= gamma_t sum |terms|, and the 2-norm of the symmetric error is at most
     /// its largest absolute row sum. t counts the roundings an entry's terms go through: within
     /// one vertex's rows and columns (translation k, rotation k) at most 2 deg_k + 4 (incident
