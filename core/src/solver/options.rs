@@ -66,10 +66,10 @@ pub struct Options {
     /// Shifts the rigorous bound tries (eta, 4 eta, 16 eta, ...; one factorization each, no
     /// memory beyond the certificate factor's) once the bound closes the gap: the factorization
     /// with the translational floor subtracted, which proves `rigorous_lower_bound` in floating
-    /// point ([`crate::certificate::rigorous_shift_test`]). Non-zero also makes the bound's
-    /// residual a posteriori (with [`Options::residual_copy`]), which the subtracted floor is
-    /// taken from. Default 0 (the norm bound alone): the tries cost 20-45% more solve time on the
-    /// large datasets (measured in the README).
+    /// point ([`crate::certificate::rigorous_shift_test`]); the a posteriori residual (with
+    /// [`Options::residual_copy`]) only when the bound's a priori floor is too coarse for it.
+    /// Default 0 (the norm bound alone): on sphere2500 and city10000 the tries double or triple
+    /// the solve time (measured in the README).
     pub rigorous_tries: usize,
 }
 
