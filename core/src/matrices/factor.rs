@@ -269,12 +269,50 @@ impl<'a> Factor<'a> {
                 arr[li[p] as usize] += libm::fabs(lx[p]) * tk;
             }
         }
+        let gamma = |c: f64| (c + 2.0) * u / (1.0 - (c + 2.0) * u);
         let mut b1_max = 0.0f64;
         for i in 0..n {
-            let c = rows[i] + 2.0;
-            let gamma = c * u / (1.0 - c * u);
-            rows[i] = gamma * arr[i];
+            rows[i] = gamma(rows[i]) * arr[i];
             b1_max = worse(b1_max, arr[i]);
+        }
+        // Entry (i, j) sums over the columns rows i and j of L share, so its length is also at
+        // most c_j + 1: row i's sum is at most sum_j gamma_{c_j + 2} (|L||D||L^T|)_ij =
+        // (|L||D||L^T| g)_i with g_j = gamma_{c_j + 2}, the same three passes on g. Sharper on
+        // the rows of long separators (large c_i), whose entries mostly meet short rows.
+        arr.fill(0.0);
+        for &i in li.iter().take(lx.len()) {
+            arr[i as usize] += 1.0;
+        }
+        for g in arr.iter_mut() {
+            *g = gamma(*g);
+        }
+        // s = |L^T| g in increasing column order: column k reads g at rows below k, not yet
+        // overwritten.
+        for k in 0..n {
+            let (lo, hi) = (lp[k] as usize, lp[k + 1] as usize);
+            let mut sk = arr[k];
+            for p in lo..hi {
+                sk += libm::fabs(lx[p]) * arr[li[p] as usize];
+            }
+            arr[k] = sk;
+        }
+        for k in 0..n {
+            arr[k] *= libm::fabs(dv[k]);
+        }
+        for k in (0..n).rev() {
+            let (lo, hi) = (lp[k] as usize, lp[k + 1] as usize);
+            let tk = arr[k];
+            for p in lo..hi {
+                arr[li[p] as usize] += libm::fabs(lx[p]) * tk;
+            }
+        }
+        for i in 0..n {
+            // NaN (a bound that could not be computed) stays: min would drop it.
+            rows[i] = if arr[i].is_nan() {
+                f64::NAN
+            } else {
+                rows[i].min(arr[i])
+            };
         }
         b1_max
     }
