@@ -8,7 +8,7 @@
 //! [`MAX_EIG_BLOCK`] = 5 from `Options::eig_block_size`, default 1) finds the direction of negative
 //! curvature that the staircase uses to escape the saddle.
 
-use crate::matrices::{fill_certificate, Factor};
+use crate::matrices::{fill_certificate, fill_certificate_eps, Factor, RowFloors};
 use crate::sparse::SparseError;
 use crate::stiefel::{inner, sub_block_products, Rng, Shape};
 use crate::trust_region::{Counters, OptError, Problem};
@@ -26,6 +26,8 @@ pub enum ShiftTest {
         /// The floor carried through the Schur complement onto S itself: with it added to eta,
         /// lambda_min(S) >= -(eta + floor_schur) holds for the exactly assembled data.
         floor_schur: f64,
+        /// The row floors both come from (all zero when no floor was asked for).
+        rows: RowFloors,
     },
     /// A non-positive pivot at this (original) column: S + eta I is not positive definite.
     Failed {
@@ -51,14 +53,17 @@ pub fn test_shift(
     fill_certificate(&sym, d, n, edges, lambda, eta, values);
     match factor.factor() {
         Ok(()) => {
-            let (floor, floor_schur) = match floor {
-                Some((a, enough)) => rounding_floor(factor, d, n, edges, lambda, eta, a, enough),
-                None => (0.0, 0.0),
+            let (floor, floor_schur, rows) = match floor {
+                Some((a, enough)) => {
+                    rounding_floor_rows(factor, d, n, edges, lambda, eta, a, enough)
+                }
+                None => (0.0, 0.0, RowFloors::default()),
             };
             Ok(ShiftTest::Proven {
                 eta,
                 floor,
                 floor_schur,
+                rows,
             })
         }
         Err(SparseError::NotPositiveDefinite { column }) => Ok(ShiftTest::Failed { column }),
@@ -66,18 +71,21 @@ pub fn test_shift(
     }
 }
 
-/// Floating-point floor of a successful shift test: lambda_min of the exactly assembled matrix is at
-/// least minus (the factorization's error bound + the assembly's error bound).
+/// Floating-point floor of a successful shift test, per unit of shift: with rho_i the row floors
+/// of [`Factor::row_floors`] (factorization residual + exact assembly error, row by row), the
+/// exactly assembled matrix M(eta) of the data satisfies M(eta) + diag(rho) >= L D L^T >= 0.
 ///
-/// The factorization part is min(a priori: |dA| <= gamma_c |L||D||L^T| componentwise, Higham
-/// Thm 10.3 with per-row inner-product lengths; a posteriori: the computed residual C - L D L^T in
-/// double-double), since L D L^T with D > 0 is exactly positive semidefinite.
-///
-/// Returns (floor, floor_schur). `floor` bounds the error E of the whole explicit matrix. The Schur
-/// complement S sees it amplified: with rho_t, rho_R bounds on the row sums of E over translation
-/// and rotation rows and `a` >= ||L_r^-1 V_r||_2 (the minimizing translations of a unit rotation
-/// direction have norm <= a), x^T E x >= -(rho_t a^2 + 2 sqrt(rho_t rho_R) a + rho_R) at the
-/// minimizer, so lambda_min(S) >= -(eta + floor_schur) with floor_schur that sum.
+/// Returns (floor, floor_schur), both to be added to eta and multiplied by d n in the bound.
+/// * `floor` = sum_i rho_i / (d n) over all rows: each row's error counted once at unit weight.
+///   For the rotation rows this is exact accounting: tr(diag(rho_R) Z) = sum rho_i for every Z
+///   with unit diagonal (diag(R^T R) = 1), so it replaces d n max_i rho_i. Translation rows are
+///   counted the same way, which does not cover how the Schur complement amplifies them.
+/// * `floor_schur` covers it: for a rotation direction x the minimizing translations t have
+///   ||t|| <= a ||x|| (`amplification` >= ||L_r^-1 V_r||_2), so x^T (S + eta I) x =
+///   z^T M(eta) z >= -sum_t rho_i t_i^2 - sum_R rho_i x_i^2, which is at least
+///   -(max_t rho_i a^2) ||x||^2 - sum_R rho_i x_i^2: the dual bound holds with eta +
+///   floor_schur, floor_schur = max_t rho_i a^2 + sum_R rho_i / (d n) (no cross term: the row
+///   sums already hold it).
 #[allow(clippy::too_many_arguments)]
 pub fn rounding_floor(
     factor: &mut Factor<'_>,
@@ -89,15 +97,77 @@ pub fn rounding_floor(
     amplification: f64,
     enough: f64,
 ) -> (f64, f64) {
-    let fact = factor.backward_error_bound(n, enough);
-    let asm = factor.assembly_error_bound(d, n, edges, lambda, eta);
-    let (rho_t, rho_r) = (fact[0] + asm[0], fact[1] + asm[1]);
+    let (floor, schur, _) =
+        rounding_floor_rows(factor, d, n, edges, lambda, eta, amplification, enough);
+    (floor, schur)
+}
+
+/// [`rounding_floor`], with the row floors it comes from.
+#[allow(clippy::too_many_arguments)]
+pub fn rounding_floor_rows(
+    factor: &mut Factor<'_>,
+    d: usize,
+    n: usize,
+    edges: &[crate::graph::Edge],
+    lambda: &[f64],
+    eta: f64,
+    amplification: f64,
+    enough: f64,
+) -> (f64, f64, RowFloors) {
+    let dn = (d * n) as f64;
+    let rows = factor.row_floors(d, n, edges, lambda, eta, 0.0, enough);
     let a = amplification;
-    let schur = rho_r + 2.0 * libm::sqrt(rho_t * rho_r) * a + rho_t * a * a;
+    let floor = (rows.rot_sum + rows.trans_sum) / dn;
+    let schur = rows.rot_sum / dn + rows.trans_max * a * a;
     (
-        crate::matrices::worse(rho_t, rho_r),
+        if floor.is_nan() { f64::INFINITY } else { floor },
         if schur.is_nan() { f64::INFINITY } else { schur },
+        rows,
     )
+}
+
+/// A shift test that is rigorous in floating point (issue #9, item 5): factor the certificate
+/// matrix with `eps` subtracted from its translation diagonal. Returns the row floors of that
+/// factorization when it succeeds and every translation row's floor is at most `eps`; then, with
+/// M(eta) the exact matrix of the data (exact L_r, V_r, S22, Lambda as given),
+///
+///   S + eta I + diag(rho_R) >= 0  exactly,  so  p*_SDP >= tr(Lambda) - eta d n - sum_R rho_i.
+///
+/// Proof: the factored C is fl(M(eta) - diag(eps I, 0)) = M(eta) - diag(eps I, 0) + E_a, with
+/// E_a the assembly error (the subtraction's rounding included: it is one more term of the fill),
+/// and L D L^T = C - R with D > 0. So M(eta) = L D L^T + diag(eps I, 0) + R - E_a, and with the
+/// row bound x^T (R - E_a) x >= -sum_i rho_i x_i^2 ([`Factor::row_floors`]),
+/// M(eta) >= diag((eps - rho_t) I, -rho_R) >= diag(0, -rho_R) when rho_t <= eps. L_r is positive
+/// definite (connected graph, tau > 0), so the Schur complement of M(eta) + diag(0, rho_R) onto
+/// the rotations, S + eta I + diag(rho_R), is positive semidefinite; and tr(diag(rho_R) Z) =
+/// sum_R rho_i for every Z with unit diagonal. The Schur complement's amplification of the
+/// translational error is carried by the factorization itself: it succeeds only when eta covers
+/// eps ||L_r^-1 V_r x||^2 in the directions x where S is small, not the worst case over all x.
+/// `enough` as in [`Factor::row_floors`] (0 forces the a posteriori residual when possible).
+#[allow(clippy::too_many_arguments)]
+pub fn rigorous_shift_test(
+    factor: &mut Factor<'_>,
+    d: usize,
+    n: usize,
+    edges: &[crate::graph::Edge],
+    lambda: &[f64],
+    eta: f64,
+    eps: f64,
+    enough: f64,
+) -> Result<Option<RowFloors>, SparseError> {
+    if !(eps > 0.0 && eps.is_finite()) {
+        return Ok(None);
+    }
+    let (sym, values) = factor.fill_target();
+    fill_certificate_eps(&sym, d, n, edges, lambda, eta, eps, values);
+    match factor.factor() {
+        Ok(()) => {
+            let rows = factor.row_floors(d, n, edges, lambda, eta, eps, enough);
+            Ok((rows.trans_max <= eps && rows.rot_sum.is_finite()).then_some(rows))
+        }
+        Err(SparseError::NotPositiveDefinite { .. }) => Ok(None),
+        Err(e) => Err(e),
+    }
 }
 
 /// Largest LOBPCG block: the Rayleigh-Ritz basis [X, W, P] has 3 b <= [`crate::dense::MAX_SMALL`]

@@ -72,3 +72,35 @@ fn a_first_level_certificate_takes_one_factorization() {
         }
     }
 }
+
+/// Issue #9 item 3: a long, weakly connected trajectory with large rotational weights certifies.
+/// The rounding floor used to be d n times the largest row sum of the factorization's residual
+/// plus the a priori assembly bound: a few rows near the separators (where the loop closures
+/// join the chain) carry most of the residual, and kappa 3e5 makes every rotation row's
+/// assembly bound large, so the floor alone (2.8e-9 per unit) ate the budget (3.9e-9) and the
+/// drive ended `gap_above_tolerance` at a relative gap of 3.5e-6. The floor is now the sum of
+/// the rows' floors, with the assembly error computed a posteriori (2.1e-10 per unit here).
+#[test]
+fn a_long_weakly_connected_drive_certifies() {
+    let bytes = sesync_tests::drive::drive_g2o(1, 8, 1e-2, 5e-4);
+    let loaded = read_graph_from_bytes(&bytes, &ReadOptions::default()).unwrap();
+    let g = loaded.graph();
+    let dn = (g.d() * g.n()) as f64;
+    let opts = Options::default();
+    let r = solve_graph(&g, &opts).unwrap().report;
+    let case = format!("{r:?}");
+    assert_eq!(r.status, Status::GloballyOptimal, "{case}");
+    assert!(r.certified && r.relative_gap <= opts.gap_tol, "{case}");
+    assert!(
+        r.lower_bound <= r.sdp_value && r.lower_bound <= r.cost,
+        "{case}"
+    );
+    // The floor leaves most of the budget to the shift: at most a quarter of it.
+    assert!(
+        r.rounding_floor * dn <= 0.25 * r.allowed_gap,
+        "floor {:e} x d n = {:e} against the allowed gap {:e}: {case}",
+        r.rounding_floor,
+        r.rounding_floor * dn,
+        r.allowed_gap
+    );
+}
