@@ -258,7 +258,11 @@ pub(super) fn best_bound(
             }
         }
     }
-    let lower_bound = sdp_value - bound.0 * dn;
+    // From tr(Lambda), summed with its error bounded, not from F(Y): they are equal in exact
+    // arithmetic, but the certificate proves the dual bound for the Lambda it was assembled
+    // with, and F(Y) evaluated in floating point can be off by far more than the floor when the
+    // data's magnitudes cancel (a fuzzed graph gave F(Y) = 4.7e17 above a cost of 72.8).
+    let lower_bound = dual_value_below(cert.lambda, d, n, bound.1 * dn, bound.3, dn);
     // The rigorous bound by norms, and, once the bound closes the gap (the verification ends
     // there), by the factorization with the translational floor subtracted: the larger is kept.
     let mut rigorous = dual_value_below(cert.lambda, d, n, bound.2 * dn, bound.3, dn);
@@ -269,6 +273,16 @@ pub(super) fn best_bound(
             rigorous = rigorous.max(dual_value_below(cert.lambda, d, n, rows.rot_sum, eta_r, dn));
         }
     }
+    // No true lower bound exceeds the cost of a feasible estimate. One that does shows that the
+    // part of the argument not proven in floating point (the translation rows' floor taken
+    // without the Schur complement's amplification, see `rounding_floor`) failed on this input,
+    // as on fuzzed graphs of huge magnitudes: then only the rigorous bound is reported, and
+    // nothing is certified on the other.
+    let lower_bound = if lower_bound > cost {
+        rigorous.min(lower_bound)
+    } else {
+        lower_bound
+    };
     Ok(Bound {
         lower_bound,
         proven_eta: bound.0,
