@@ -273,13 +273,17 @@ pub(super) fn best_bound(
             rigorous = rigorous.max(dual_value_below(cert.lambda, d, n, rows.rot_sum, eta_r, dn));
         }
     }
-    // No true lower bound exceeds the cost of a feasible estimate. One that does shows that the
-    // part of the argument not proven in floating point (the translation rows' floor taken
-    // without the Schur complement's amplification, see `rounding_floor`) failed on this input,
-    // as on fuzzed graphs of huge magnitudes: then only the rigorous bound is reported, and
-    // nothing is certified on the other.
+    // No true lower bound exceeds the cost of a feasible estimate. One that does shows that an
+    // assumption of the floating-point argument failed on this input: for `lower_bound`, the
+    // translation rows' floor taken without the Schur complement's amplification (see
+    // `rounding_floor`); for both, magnitudes near the ends of the f64 range, as in fuzzed
+    // graphs (bounds of 8e123 above a cost of 4e108). Such a bound is dropped: the rigorous one
+    // replaces `lower_bound`, and -inf (no bound) replaces a rigorous one that fails the test.
+    if rigorous > cost {
+        rigorous = f64::NEG_INFINITY;
+    }
     let lower_bound = if lower_bound > cost {
-        rigorous.min(lower_bound)
+        rigorous
     } else {
         lower_bound
     };

@@ -102,6 +102,10 @@ fn check(report: &Report, opts: &Options, graph: &Graph<'_>, poses: &[Pose]) {
         assert!(report.sdp_certified);
         assert!(report.lower_bound <= report.cost, "{report:?}");
     }
+    if report.rigorous_certified {
+        assert!(report.sdp_certified);
+        assert!(report.rigorous_lower_bound <= report.cost, "{report:?}");
+    }
     if report.cost.is_finite() && report.lower_bound.is_finite() && report.sdp_certified {
         let slack = 1e-9 * report.cost.abs().max(1.0);
         assert!(report.lower_bound <= report.cost + slack, "{report:?}");
