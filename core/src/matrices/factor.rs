@@ -6,8 +6,8 @@ use super::pattern::{build_pattern, kind_dim, Kind};
 use super::MatrixError;
 use crate::graph::Edge;
 use crate::sparse::{
-    Kept, LPositions, NumericCholesky, Ordering, SparseError, SymbolicCholesky, SymbolicSlots,
-    SymbolicTree,
+    Kept, LPositions, LRows, NumericCholesky, Ordering, SparseError, SymbolicCholesky,
+    SymbolicSlots, SymbolicTree,
 };
 use crate::workspace::{Arena, Req};
 
@@ -327,16 +327,7 @@ impl<'a> Factor<'a> {
                 arr[k] += libm::fabs(lx[p]);
             }
         }
-        for k in 0..n {
-            arr[k] *= libm::fabs(dv[k]);
-        }
-        for k in (0..n).rev() {
-            let (lo, hi) = (lp[k] as usize, lp[k + 1] as usize);
-            let tk = arr[k];
-            for (&i, &l) in li.col(k).iter().zip(&lx[lo..hi]) {
-                arr[i as usize] += libm::fabs(l) * tk;
-            }
-        }
+        abs_d_then_l(lp, li, lx, dv, arr);
         let gamma = |c: f64| (c + 2.0) * u / (1.0 - (c + 2.0) * u);
         let mut b1_max = 0.0f64;
         for i in 0..n {
@@ -366,16 +357,7 @@ impl<'a> Factor<'a> {
             }
             arr[k] = sk;
         }
-        for k in 0..n {
-            arr[k] *= libm::fabs(dv[k]);
-        }
-        for k in (0..n).rev() {
-            let (lo, hi) = (lp[k] as usize, lp[k + 1] as usize);
-            let tk = arr[k];
-            for (&i, &l) in li.col(k).iter().zip(&lx[lo..hi]) {
-                arr[i as usize] += libm::fabs(l) * tk;
-            }
-        }
+        abs_d_then_l(lp, li, lx, dv, arr);
         for i in 0..n {
             // NaN (a bound that could not be computed) stays: min would drop it.
             rows[i] = if arr[i].is_nan() {
@@ -606,5 +588,21 @@ pub fn worse(a: f64, b: f64) -> f64 {
         f64::INFINITY
     } else {
         a.max(b)
+    }
+}
+
+/// `arr <- |L| |D| arr` in place (unit diagonal included): |D| first, then |L| in decreasing
+/// column order (column k only updates rows below k, so arr_k is final when read).
+fn abs_d_then_l(lp: &[u32], li: LRows<'_>, lx: &[f64], dv: &[f64], arr: &mut [f64]) {
+    let n = dv.len();
+    for k in 0..n {
+        arr[k] *= libm::fabs(dv[k]);
+    }
+    for k in (0..n).rev() {
+        let (lo, hi) = (lp[k] as usize, lp[k + 1] as usize);
+        let tk = arr[k];
+        for (&i, &l) in li.col(k).iter().zip(&lx[lo..hi]) {
+            arr[i as usize] += libm::fabs(l) * tk;
+        }
     }
 }

@@ -16,7 +16,7 @@ pub mod symbolic;
 pub use csc::{CscMut, CscRef};
 pub use numeric::{LPositions, NumericCholesky};
 pub use solve::{permute_rows, solve_req, unpermute_rows};
-pub use symbolic::{Kept, Ordering, SymbolicCholesky, SymbolicSlots, SymbolicTree};
+pub use symbolic::{Kept, LRows, Ordering, SymbolicCholesky, SymbolicSlots, SymbolicTree};
 
 use crate::error::Buffer;
 use crate::workspace::{Arena, OutOfMemory};
