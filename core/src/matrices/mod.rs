@@ -12,6 +12,7 @@
 mod certificate_matrix;
 mod data;
 mod factor;
+mod floors;
 mod incidence;
 mod laplacian;
 mod pattern;

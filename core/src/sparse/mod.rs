@@ -8,10 +8,13 @@
 pub mod amd;
 pub mod csc;
 pub mod etree;
+mod lrows;
 pub mod numeric;
+mod permute;
 pub mod solve;
 pub mod supernodal;
 pub mod symbolic;
+mod work;
 
 pub use csc::{CscMut, CscRef};
 pub use numeric::{LPositions, NumericCholesky};
