@@ -54,9 +54,7 @@ pub fn test_shift(
     match factor.factor() {
         Ok(()) => {
             let (floor, floor_schur, rows) = match floor {
-                Some((a, enough)) => {
-                    rounding_floor_rows(factor, d, n, edges, lambda, eta, a, enough)
-                }
+                Some((a, enough)) => rounding_floor(factor, d, n, edges, lambda, eta, a, enough),
                 None => (0.0, 0.0, RowFloors::default()),
             };
             Ok(ShiftTest::Proven {
@@ -75,7 +73,8 @@ pub fn test_shift(
 /// of [`Factor::row_floors`] (factorization residual + exact assembly error, row by row), the
 /// exactly assembled matrix M(eta) of the data satisfies M(eta) + diag(rho) >= L D L^T >= 0.
 ///
-/// Returns (floor, floor_schur), both to be added to eta and multiplied by d n in the bound.
+/// Returns (floor, floor_schur), both to be added to eta and multiplied by d n in the bound, and
+/// the row floors they come from.
 /// * `floor` = sum_i rho_i / (d n) over all rows: each row's error counted once at unit weight.
 ///   For the rotation rows this is exact accounting: tr(diag(rho_R) Z) = sum rho_i for every Z
 ///   with unit diagonal (diag(R^T R) = 1), so it replaces d n max_i rho_i. Translation rows are
@@ -88,23 +87,6 @@ pub fn test_shift(
 ///   sums already hold it).
 #[allow(clippy::too_many_arguments)]
 pub fn rounding_floor(
-    factor: &mut Factor<'_>,
-    d: usize,
-    n: usize,
-    edges: &[crate::graph::Edge],
-    lambda: &[f64],
-    eta: f64,
-    amplification: f64,
-    enough: f64,
-) -> (f64, f64) {
-    let (floor, schur, _) =
-        rounding_floor_rows(factor, d, n, edges, lambda, eta, amplification, enough);
-    (floor, schur)
-}
-
-/// [`rounding_floor`], with the row floors it comes from.
-#[allow(clippy::too_many_arguments)]
-pub fn rounding_floor_rows(
     factor: &mut Factor<'_>,
     d: usize,
     n: usize,

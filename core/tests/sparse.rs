@@ -1411,8 +1411,9 @@ fn nan_row_bounds_make_the_floor_infinite() {
     assert_eq!(asm[0], f64::INFINITY, "translation rows: {asm:?}");
     // Through the certificate's floor: both the explicit floor and the Schur one are infinite.
     fill_and_factor(&mut f, (d, n), &edges, &lambda, 0.1);
-    let floor = sesync_core::certificate::rounding_floor(&mut f, d, n, &edges, &bad, 0.1, 1.0, 0.0);
-    assert_eq!(floor, (f64::INFINITY, f64::INFINITY));
+    let (floor, schur, _) =
+        sesync_core::certificate::rounding_floor(&mut f, d, n, &edges, &bad, 0.1, 1.0, 0.0);
+    assert_eq!((floor, schur), (f64::INFINITY, f64::INFINITY));
 }
 
 /// `Factor::assembly_error_bound` covers the exact assembly error of the certificate matrix: the

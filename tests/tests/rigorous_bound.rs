@@ -80,7 +80,7 @@ fn dd_add(hi: &mut f64, lo: &mut f64, x: f64, xl: f64) {
 #[test]
 fn the_rigorous_test_carries_the_schur_amplification() {
     use sesync_core::certificate::ShiftTest;
-    use sesync_core::certificate::{rigorous_shift_test, rounding_floor_rows, test_shift};
+    use sesync_core::certificate::{rigorous_shift_test, rounding_floor, test_shift};
     use sesync_core::matrices::{fill_certificate_with_errors, Analysis, DataMatrices, Kind};
     use sesync_core::stiefel::sym_block;
     use sesync_core::Arena;
@@ -122,7 +122,7 @@ fn the_rigorous_test_carries_the_schur_amplification() {
         eta *= 2.0;
         assert!(eta < 1e-3, "no shift proven");
     }
-    let (_, _, base) = rounding_floor_rows(&mut f, d, n, edges, &lambda, eta, 1.0, 0.0);
+    let (_, _, base) = rounding_floor(&mut f, d, n, edges, &lambda, eta, 1.0, 0.0);
     assert!(base.a_posteriori);
     let eps = 2.0 * base.trans_max;
     let mut proven = 0;

@@ -2,7 +2,7 @@
 //! the bound F(Y) - (eta + floor) d n it gives (notes-certificate.md).
 
 use super::{Options, SolveError};
-use crate::certificate::{rigorous_shift_test, rounding_floor_rows, test_shift, ShiftTest};
+use crate::certificate::{rigorous_shift_test, rounding_floor, test_shift, ShiftTest};
 use crate::graph::Edge;
 use crate::matrices::{Factor, RowFloors};
 
@@ -219,7 +219,7 @@ pub(super) fn best_bound(
             // A floor below half of what the budget leaves beside eta needs no a posteriori
             // residual.
             let enough = enough_floor(allowed, sdp_value, cost, dn, eta);
-            rounding_floor_rows(
+            rounding_floor(
                 cert.factor,
                 d,
                 n,
