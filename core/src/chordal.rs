@@ -38,16 +38,17 @@ pub fn chordal_initialization(
     }
     for e in edges {
         let (i, j) = (e.i as usize, e.j as usize);
+        let rm = e.rotation(d);
         if j == PIN && i != PIN {
             for a in 0..d {
                 for b in 0..d {
-                    x[(d * i + a) * d + b] += e.kappa * e.rot(d, a, b);
+                    x[(d * i + a) * d + b] += e.kappa * rm[b * d + a];
                 }
             }
         } else if i == PIN && j != PIN {
             for a in 0..d {
                 for b in 0..d {
-                    x[(d * j + a) * d + b] += e.kappa * e.rot(d, b, a);
+                    x[(d * j + a) * d + b] += e.kappa * rm[a * d + b];
                 }
             }
         }

@@ -5,11 +5,11 @@ use core::convert::Infallible;
 use embedded_io::{ErrorType, Read, Write};
 use sesync_core::g2o::{
     edge_information_2d, edge_information_3d, edge_weights_2d, edge_weights_3d,
-    quaternion_to_rotation, read_g2o, rotation_to_quaternion, write_edge, write_g2o, write_vertex,
-    LineWarnings, ReadOptions, ReadSummary, WriteError, DEFAULT_LINE_CAPACITY,
+    quaternion_to_rotation, read_g2o, rotation_2d, rotation_to_quaternion, write_edge, write_g2o,
+    write_vertex, LineWarnings, ReadOptions, ReadSummary, WriteError, DEFAULT_LINE_CAPACITY,
 };
-use sesync_core::graph::id_table_len;
-use sesync_core::{Edge, GraphStorage, ParseError, ParseErrorKind, Pose};
+use sesync_core::graph::{id_table_len, pack_rotation, rotation_error};
+use sesync_core::{Edge, Graph, GraphError, GraphStorage, ParseError, ParseErrorKind, Pose};
 
 const ZERO_EDGE: Edge = Edge::ZERO;
 
@@ -332,7 +332,7 @@ fn reads_small_2d_graph() {
     assert_eq!((e.i, e.j), (0, 1));
     assert_eq!(e.t[..2], [1.5, -0.25]);
     let (c, s) = (0.3f64.cos(), 0.3f64.sin());
-    assert_close(&e.r[..4], &[c, s, -s, c], 1e-15);
+    assert_close(&e.rotation(2)[..4], &[c, s, -s, c], 1e-15);
     assert_eq!(e.kappa, 7.0);
     assert!(rel(e.tau, 7.0 / 3.0) < 1e-15);
     let e = &g.edges[1];
@@ -365,15 +365,20 @@ fn reads_small_3d_graph() {
     let r00 = 1.0 - 2.0 * (y * y + z * z);
     let r10 = 2.0 * (x * y + z * w);
     let r01 = 2.0 * (x * y - z * w);
-    assert_close(&[e.r[0], e.r[1], e.r[3]], &[r00, r10, r01], 1e-15);
+    let r = e.rotation(3);
+    assert_close(&[r[0], r[1], r[3]], &[r00, r10, r01], 1e-15);
     // 90 degrees about z: R = [[0,-1,0],[1,0,0],[0,0,1]].
     let e = &g.edges[1];
-    assert_close(&e.r, &[0.0, 1.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 1.0], 1e-15);
+    assert_close(
+        &e.rotation(3),
+        &[0.0, 1.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+        1e-15,
+    );
     assert!(rel(e.kappa, 10.0) < 1e-15 && rel(e.tau, 10.0) < 1e-15);
     // 180 degrees about x.
     let e = &g.edges[2];
     assert_close(
-        &e.r,
+        &e.rotation(3),
         &[1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0],
         1e-15,
     );
@@ -501,7 +506,7 @@ fn assert_same_graph(a: &Loaded, b: &Loaded) {
     for (x, y) in a.edges.iter().zip(&b.edges) {
         assert_eq!((x.i, x.j), (y.i, y.j));
         assert_eq!(x.t, y.t, "translations are printed to round-trip exactly");
-        assert_close(&x.r, &y.r, 1e-15);
+        assert_close(&x.rotation(a.d), &y.rotation(a.d), 1e-15);
         assert!(rel(x.kappa, y.kappa) < 4.0 * f64::EPSILON, "{x:?} {y:?}");
         assert!(rel(x.tau, y.tau) < 4.0 * f64::EPSILON, "{x:?} {y:?}");
     }
@@ -564,14 +569,15 @@ fn writer_formats_extreme_numbers_compactly_and_exactly() {
         "VERTEX_SE3:QUAT 42 1e-300 -6.02214076e23 0.1 0 0 0 1\n"
     );
     let mut sink = Sink::default();
-    let e = Edge {
-        i: 0,
-        j: 1,
-        r: quaternion_to_rotation([0.0, 0.0, 1.0, 0.0]).unwrap(),
-        t: [f64::MAX, f64::MIN_POSITIVE, -5e-324],
-        kappa: 1.5,
-        tau: 1e20,
-    };
+    let e = Edge::new(
+        3,
+        0,
+        1,
+        &quaternion_to_rotation([0.0, 0.0, 1.0, 0.0]).unwrap(),
+        [f64::MAX, f64::MIN_POSITIVE, -5e-324],
+        1.5,
+        1e20,
+    );
     write_edge(&mut sink, 3, 3, 4, &e).unwrap();
     let text = String::from_utf8(sink.0).unwrap();
     let fields: Vec<&str> = text.split_whitespace().collect();
@@ -621,4 +627,153 @@ fn quaternion_round_trip_covers_every_shepperd_branch() {
     let small = quaternion_to_rotation([0.0, 0.0, 1e-310, 1e-310]).unwrap();
     assert_close(&big, &small, 0.0);
     assert_close(&big[..2], &[0.0, 1.0], 1e-15);
+}
+
+// Packed edges: 80 bytes, decoded to exactly the rotation the reader made from the file, and
+// validated as a rotation with the edge's index in the error.
+
+#[test]
+fn an_edge_is_80_bytes() {
+    assert_eq!(core::mem::size_of::<Edge>(), 80);
+}
+
+#[test]
+fn a_stored_3d_edge_decodes_to_the_readers_rotation_bit_for_bit() {
+    // Non-unit, negative-w, huge and tiny quaternions: the reader normalises each once.
+    let quats = [
+        [0.1, 0.2, 0.3, 0.9],
+        [0.0, 0.0, 1.0, 0.0],
+        [-0.3, 0.5, -0.1, -0.8],
+        [1e200, -3e199, 2e199, 5e199],
+        [1e-200, 2e-200, -4e-201, 9e-201],
+        [
+            core::f64::consts::FRAC_1_SQRT_2,
+            0.0,
+            0.0,
+            core::f64::consts::FRAC_1_SQRT_2,
+        ],
+    ];
+    let mut text = String::new();
+    for (k, q) in quats.iter().enumerate() {
+        text += &format!(
+            "EDGE_SE3:QUAT {k} {} 1 2 3 {:e} {:e} {:e} {:e} 1 0 0 0 0 0 1 0 0 0 0 1 0 0 0 1 0 0 1 0 1\n",
+            k + 1,
+            q[0],
+            q[1],
+            q[2],
+            q[3]
+        );
+    }
+    let g = load(&text);
+    let (d, edges) = (g.d, g.edges);
+    assert_eq!((d, edges.len()), (3, quats.len()));
+    for (e, q) in edges.iter().zip(&quats) {
+        let want = quaternion_to_rotation(*q).unwrap();
+        assert_eq!(e.rotation(3), want, "{q:?}");
+        assert!(rotation_error(3, &e.rotation(3)) < 1e-15);
+    }
+}
+
+#[test]
+fn a_stored_2d_edge_decodes_to_the_readers_rotation_bit_for_bit() {
+    let thetas = [0.3, -2.9, core::f64::consts::PI, 1e-300, 0.0];
+    let mut text = String::new();
+    for (k, th) in thetas.iter().enumerate() {
+        text += &format!("EDGE_SE2 {k} {} 1 0 {th} 1 0 0 1 0 1\n", k + 1);
+    }
+    let g = load(&text);
+    let (d, edges) = (g.d, g.edges);
+    assert_eq!((d, edges.len()), (2, thetas.len()));
+    for (e, th) in edges.iter().zip(&thetas) {
+        assert_eq!(e.rotation(2)[..4], rotation_2d(*th)[..4], "{th}");
+        assert_eq!(e.q[2..], [0.0, 0.0]);
+    }
+}
+
+#[test]
+fn packing_a_rotation_matrix_round_trips() {
+    // Rotations about several axes, including angles near pi (Shepperd's other branches).
+    for (k, angle) in [0.1f64, 1.7, 3.1, core::f64::consts::PI - 1e-4, -2.5]
+        .iter()
+        .enumerate()
+    {
+        let axis = [
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 1.0],
+            [0.6, 0.0, 0.8],
+        ][k % 4];
+        let r = axis_angle(axis, *angle);
+        let e = Edge::new(3, 0, 1, &r, [0.0; 3], 1.0, 1.0);
+        for (a, b) in e.rotation(3).iter().zip(&r) {
+            assert!((a - b).abs() < 1e-15, "{angle}: {a} vs {b}");
+        }
+        assert!(e.q[3] >= 0.0);
+    }
+    let (c, s) = (0.4f64.cos(), 0.4f64.sin());
+    let r2 = [c, s, -s, c, 0.0, 0.0, 0.0, 0.0, 0.0];
+    assert_eq!(pack_rotation(2, &r2), [c, s, 0.0, 0.0]);
+    assert_eq!(Edge::new(2, 0, 1, &r2, [0.0; 3], 1.0, 1.0).rotation(2), r2);
+}
+
+/// Column-major rotation by `angle` about the unit `axis` (Rodrigues).
+fn axis_angle(axis: [f64; 3], angle: f64) -> [f64; 9] {
+    let (s, c) = angle.sin_cos();
+    let [x, y, z] = axis;
+    let t = 1.0 - c;
+    [
+        t * x * x + c,
+        t * x * y + s * z,
+        t * x * z - s * y,
+        t * x * y - s * z,
+        t * y * y + c,
+        t * y * z + s * x,
+        t * x * z + s * y,
+        t * y * z - s * x,
+        t * z * z + c,
+    ]
+}
+
+#[test]
+fn a_packed_rotation_that_is_not_one_is_a_typed_error_naming_the_edge() {
+    let good = |d: usize| Edge::new(d, 0, 1, &rotation_2d(0.0), [1.0, 0.0, 0.0], 1.0, 1.0);
+    let ok3 = Edge {
+        q: [0.0, 0.0, 0.0, 1.0],
+        ..good(3)
+    };
+    // 3D: a quaternion 1% too long, about an axis (decodes to a matrix 2% off orthogonal) or
+    // about none (decodes to the identity, but is not what it claims to be).
+    for q in [[0.0, 0.0, 0.6, 0.8 * 1.0125], [0.0, 0.0, 0.0, 1.01]] {
+        let long = Edge {
+            i: 1,
+            j: 2,
+            q,
+            ..ok3
+        };
+        match Graph::new(3, 3, &[ok3, long], &[], &[]) {
+            Err(GraphError::NotRotation { edge: 1, error }) => assert!(error > 0.01, "{error}"),
+            other => panic!("{q:?}: {other:?}"),
+        }
+    }
+    // 2D: (cos, sin) of length 0.9.
+    let short = Edge {
+        i: 1,
+        j: 2,
+        q: [0.9, 0.0, 0.0, 0.0],
+        ..good(2)
+    };
+    match Graph::new(2, 3, &[good(2), short], &[], &[]) {
+        Err(GraphError::NotRotation { edge: 1, error }) => assert!(error > 0.1, "{error}"),
+        other => panic!("{other:?}"),
+    }
+    // A NaN anywhere in the packed rotation.
+    let nan = Edge {
+        q: [0.0, f64::NAN, 0.0, 1.0],
+        ..ok3
+    };
+    assert_eq!(
+        Graph::new(3, 2, &[nan], &[], &[]).err(),
+        Some(GraphError::NonFinite { edge: 0 })
+    );
+    assert!(Graph::new(3, 2, &[ok3], &[], &[]).is_ok());
 }

@@ -1280,7 +1280,7 @@ fn ring_edges(n: usize, rng: &mut Rng) -> Vec<sesync_core::Edge> {
         edges.push(sesync_core::Edge {
             i: i as u32,
             j: j as u32,
-            r: [c, s, -s, c, 0.0, 0.0, 0.0, 0.0, 0.0],
+            q: [c, s, 0.0, 0.0],
             t: [5.0 * rng.sym(), 5.0 * rng.sym(), 0.0],
             kappa: 0.5 + 50.0 * rng.unit(),
             tau: 0.5 + 50.0 * rng.unit(),
@@ -1431,7 +1431,8 @@ fn assembly_error_bound_covers_the_exact_assembly_error() {
                 // A rotation about a random axis (entries with full mantissas).
                 let (a, b) = (3.0 * rng.sym(), 1.5 * rng.sym());
                 let (ca, sa, cb, sb) = (a.cos(), a.sin(), b.cos(), b.sin());
-                e.r = [ca * cb, sa * cb, -sb, -sa, ca, 0.0, ca * sb, sa * sb, cb];
+                let r = [ca * cb, sa * cb, -sb, -sa, ca, 0.0, ca * sb, sa * sb, cb];
+                e.q = sesync_core::graph::pack_rotation(3, &r);
                 e.t[2] = 5.0 * rng.sym();
             }
         }
@@ -1479,7 +1480,7 @@ fn assembly_error_bound_covers_the_exact_assembly_error() {
                 term(rot(i, a), rot(i, a), &[e.kappa]);
                 term(rot(j, a), rot(j, a), &[e.kappa]);
                 for b in 0..d {
-                    term(rot(i, a), rot(j, b), &[-e.kappa, e.r[b * d + a]]);
+                    term(rot(i, a), rot(j, b), &[-e.kappa, e.rotation(d)[b * d + a]]);
                 }
                 if i != 0 {
                     term(i, rot(i, a), &[e.tau, e.t[a]]);

@@ -130,7 +130,7 @@ fn noise_free_measurements_are_exact() {
                 }
                 let tij = mat_tvec(d, &xi.r, &diff);
                 for k in 0..d * d {
-                    assert!((rij[k] - e.r[k]).abs() < 1e-15);
+                    assert!((rij[k] - e.rotation(d)[k]).abs() < 1e-15);
                 }
                 for k in 0..d {
                     assert!((tij[k] - e.t[k]).abs() < 1e-15);
@@ -283,7 +283,7 @@ fn cube_noise_statistics() {
         let (mut ang_sq, mut tr_sq) = (0.0, 0.0);
         for (e, x) in c.edges.iter().zip(&e0.edges) {
             assert_eq!((e.i, e.j), (x.i, x.j));
-            let noise = mat_tmul(d, &x.r, &e.r);
+            let noise = mat_tmul(d, &x.rotation(d), &e.rotation(d));
             let th = angle(d, &noise);
             ang_sq += th * th;
             for k in 0..d {
@@ -369,7 +369,7 @@ fn information_matrices_give_back_kappa_and_tau() {
                         assert_eq!((v[0], v[1]), (e.t[0], e.t[1]));
                         let r = rotation_2d(v[2]);
                         for k in 0..4 {
-                            assert!((r[k] - e.r[k]).abs() < 1e-15);
+                            assert!((r[k] - e.rotation(2)[k]).abs() < 1e-15);
                         }
                         let info = &v[3..];
                         assert_eq!(info, &[tau, 0.0, 0.0, tau, 0.0, kappa]);
@@ -447,17 +447,7 @@ fn core_reader_round_trip() {
         let c = cube(&p);
         let mut out = Vec::new();
         write_g2o(&mut out, d, &c.edges, Some(&c.truth)).unwrap();
-        let mut edges = vec![
-            Edge {
-                i: 0,
-                j: 0,
-                r: [0.0; 9],
-                t: [0.0; 3],
-                kappa: 0.0,
-                tau: 0.0
-            };
-            c.edges.len()
-        ];
+        let mut edges = vec![Edge::ZERO; c.edges.len()];
         let mut ids = vec![0u64; c.n];
         let mut poses: Vec<Option<Pose>> = vec![None; c.n];
         let mut table = vec![0u32; sesync_core::graph::id_table_len(c.n)];
@@ -477,7 +467,7 @@ fn core_reader_round_trip() {
             assert!(close_ulps(a.kappa, b.kappa, 4.0), "{} {}", a.kappa, b.kappa);
             assert!(close_ulps(a.tau, b.tau, 4.0), "{} {}", a.tau, b.tau);
             for k in 0..d * d {
-                assert!((a.r[k] - b.r[k]).abs() < 1e-14);
+                assert!((a.rotation(d)[k] - b.rotation(d)[k]).abs() < 1e-14);
             }
             assert_eq!(&a.t[..d], &b.t[..d]);
         }

@@ -53,7 +53,7 @@ pub fn connection_laplacian(d: usize, n: usize, edges: &[Edge]) -> DMatrix<f64> 
     let eye = DMatrix::<f64>::identity(d, d);
     for e in edges {
         let (i, j) = (e.i as usize, e.j as usize);
-        let r = mat(d, &e.r);
+        let r = mat(d, &e.rotation(d));
         add_block(&mut l, d * i, d * i, &(&eye * e.kappa));
         add_block(&mut l, d * j, d * j, &(&eye * e.kappa));
         add_block(&mut l, d * i, d * j, &(&r * -e.kappa));
@@ -269,7 +269,7 @@ pub fn objective_11(d: usize, edges: &[Edge], poses: &[Pose]) -> f64 {
     for e in edges {
         let (pi, pj) = (&poses[e.i as usize], &poses[e.j as usize]);
         let (ri, rj) = (mat(d, &pi.r), mat(d, &pj.r));
-        let rot = &rj - &ri * mat(d, &e.r);
+        let rot = &rj - &ri * mat(d, &e.rotation(d));
         let tr = vec_d(d, &pj.t) - vec_d(d, &pi.t) - &ri * vec_d(d, &e.t);
         f += e.kappa * rot.norm_squared() + e.tau * tr.norm_squared();
     }

@@ -240,14 +240,7 @@ pub fn generate(spec: &Spec) -> RandomGraph {
                 f64::INFINITY
             };
             let (r, t) = measure(&mut rng, d, &truth[i], &truth[j], kn, tn);
-            Edge {
-                i: i as u32,
-                j: j as u32,
-                r,
-                t,
-                kappa,
-                tau,
-            }
+            Edge::new(d, i as u32, j as u32, &r, t, kappa, tau)
         })
         .collect();
     RandomGraph { d, n, edges, truth }
@@ -256,21 +249,16 @@ pub fn generate(spec: &Spec) -> RandomGraph {
 /// The measurement of the reversed edge j -> i: x_ji = x_ij^-1, i.e. R_ji = R_ij^T and
 /// t_ji = -R_ij^T t_ij, with the same weights.
 pub fn reversed(d: usize, e: &Edge) -> Edge {
+    let rm = e.rotation(d);
     let mut r = [0.0; 9];
     let mut t = [0.0; 3];
     for a in 0..d {
         for b in 0..d {
-            r[b * d + a] = e.rot(d, b, a);
+            r[b * d + a] = rm[a * d + b];
         }
-        t[a] = -(0..d).map(|k| e.rot(d, k, a) * e.t[k]).sum::<f64>();
+        t[a] = -(0..d).map(|k| rm[a * d + k] * e.t[k]).sum::<f64>();
     }
-    Edge {
-        i: e.j,
-        j: e.i,
-        r,
-        t,
-        ..*e
-    }
+    Edge::new(d, e.j, e.i, &r, t, e.kappa, e.tau)
 }
 
 /// The same problem with vertex k renamed `perm[k]`, the edges listed in the order `order` (edge
@@ -365,7 +353,8 @@ mod tests {
             for e in &g.edges {
                 let back = reversed(d, &reversed(d, e));
                 assert_eq!((back.i, back.j), (e.i, e.j));
-                for (a, b) in back.r.iter().zip(&e.r).chain(back.t.iter().zip(&e.t)) {
+                let (rb, re) = (back.rotation(d), e.rotation(d));
+                for (a, b) in rb.iter().zip(&re).chain(back.t.iter().zip(&e.t)) {
                     assert!((a - b).abs() < 1e-13);
                 }
             }
@@ -387,7 +376,7 @@ mod tests {
             assert_eq!((e.kappa, e.tau), (1.0, 1.0));
             let (xi, xj) = (&g.truth[e.i as usize], &g.truth[e.j as usize]);
             let rij = sesync_std::gen::mat_tmul(3, &xi.r, &xj.r);
-            for (a, b) in rij.iter().zip(&e.r) {
+            for (a, b) in rij.iter().zip(&e.rotation(3)) {
                 assert!((a - b).abs() < 1e-14);
             }
         }

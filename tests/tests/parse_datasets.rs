@@ -88,7 +88,7 @@ fn check_edge(g: &Graph<'_>, k: usize, line: &str) {
         for a in 0..2 {
             for b in 0..2 {
                 assert!(
-                    (e.rot(2, a, b) - r.matrix()[(a, b)]).abs() < 1e-15,
+                    (e.rotation(2)[b * 2 + a] - r.matrix()[(a, b)]).abs() < 1e-15,
                     "{line}"
                 );
             }
@@ -99,7 +99,7 @@ fn check_edge(g: &Graph<'_>, k: usize, line: &str) {
         for a in 0..3 {
             for b in 0..3 {
                 assert!(
-                    (e.rot(3, a, b) - r.matrix()[(a, b)]).abs() < 1e-14,
+                    (e.rotation(3)[b * 3 + a] - r.matrix()[(a, b)]).abs() < 1e-14,
                     "{line}"
                 );
             }
@@ -201,7 +201,8 @@ fn datasets_survive_a_write_read_round_trip() {
             assert_eq!((x.i, x.j, x.t), (y.i, y.j, y.t), "{name}");
             assert!(rel(y.kappa, x.kappa) < 1e-14, "{name}");
             assert!(rel(y.tau, x.tau) < 1e-14, "{name}");
-            for (p, q) in x.r.iter().zip(&y.r) {
+            let d = ga.d();
+            for (p, q) in x.rotation(d).iter().zip(&y.rotation(d)) {
                 assert!((p - q).abs() < 1e-14, "{name}");
             }
         }

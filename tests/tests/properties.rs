@@ -360,7 +360,7 @@ fn identical_measurements() {
             .edges
             .iter()
             .map(|e| Edge {
-                r: e0.r,
+                q: e0.q,
                 t: e0.t,
                 ..*e
             })

@@ -8,14 +8,15 @@
 //! Field indices in errors count the tag as field 0, so in `EDGE_SE2 i j ...` the id `i` is field 1.
 
 mod reader;
-mod rotation;
 mod writer;
 
+pub use crate::graph::rotation::{
+    quaternion_to_rotation, rotation_2d, rotation_to_quaternion, unit_quaternion,
+};
 pub use reader::{
     edge_information_2d, edge_information_3d, edge_weights_2d, edge_weights_3d, parse_line,
     read_g2o, EdgeInformation, LineWarnings, ReadOptions, ReadSummary,
 };
-pub use rotation::{quaternion_to_rotation, rotation_2d, rotation_to_quaternion};
 pub use writer::{write_edge, write_g2o, write_vertex, WriteError};
 
 /// The I/O traits the reader and writer use, re-exported so callers implement the same version.

@@ -5,9 +5,11 @@ use core::str::SplitAsciiWhitespace;
 
 use embedded_io::Read;
 
-use super::rotation::{quaternion_to_rotation, rotation_2d};
 use super::{IGNORED_TAGS, TAG_EDGE_SE2, TAG_EDGE_SE3, TAG_FIX, TAG_VERTEX_SE2, TAG_VERTEX_SE3};
 use crate::error::{ParseError, ParseErrorKind, Weight};
+use crate::graph::rotation::{
+    planar_rotation, quaternion_to_rotation, rotation_2d, unit_quaternion,
+};
 use crate::graph::{GraphStorage, Pose};
 
 /// How tolerant the reader is.
@@ -337,7 +339,7 @@ fn edge_2d(
             2,
             a,
             b,
-            rotation_2d(v[2]),
+            planar_rotation(v[2]),
             [v[0], v[1], 0.0],
             w.kappa,
             w.tau,
@@ -361,10 +363,10 @@ fn edge_3d(
     let t: [f64; 3] = nums(&f, 2)?;
     let q: [f64; 4] = nums(&f, 5)?;
     let info: [f64; 21] = nums(&f, 9)?;
-    let r = quaternion_to_rotation(q).ok_or(ParseErrorKind::BadQuaternion)?;
+    let q = unit_quaternion(q).ok_or(ParseErrorKind::BadQuaternion)?;
     let w = edge_information_3d(&info)?;
     storage
-        .push_edge(3, a, b, r, t, w.kappa, w.tau)
+        .push_edge(3, a, b, q, t, w.kappa, w.tau)
         .map_err(ParseErrorKind::Graph)?;
     Ok(w.indefinite_coupling)
 }

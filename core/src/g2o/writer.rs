@@ -4,8 +4,8 @@ use core::fmt::{self, Write as _};
 
 use embedded_io::{Error as _, Write};
 
-use super::rotation::rotation_to_quaternion;
 use super::{TAG_EDGE_SE2, TAG_EDGE_SE3, TAG_VERTEX_SE2, TAG_VERTEX_SE3};
+use crate::graph::rotation::rotation_to_quaternion;
 use crate::graph::{Edge, Graph, Pose};
 
 /// Why writing failed.
@@ -140,11 +140,11 @@ pub fn write_edge<W: Write>(
     let mut line = OutLine::new();
     let (k, t) = (e.kappa, e.tau);
     let res = if d == 2 {
-        let theta = libm::atan2(e.r[1], e.r[0]);
+        let theta = libm::atan2(e.q[1], e.q[0]);
         write!(line, "{TAG_EDGE_SE2} {id_i} {id_j}")
             .and_then(|_| line.nums(&[e.t[0], e.t[1], theta, t, 0.0, 0.0, t, 0.0, k]))
     } else {
-        let q = rotation_to_quaternion(&e.r);
+        let q = e.q;
         let k2 = 2.0 * k;
         #[rustfmt::skip]
         let info = [

@@ -6,10 +6,12 @@
 //! increasing order, and `ids` keeps the map so results can be written back with the original ids.
 
 mod components;
+pub mod rotation;
 mod storage;
 mod view;
 
 pub use components::{connected_components, extract_component};
+pub use rotation::{pack_rotation, unpack_rotation};
 pub use storage::{id_table_len, GraphStorage};
 pub use view::{rotation_error, validate_edge, Graph};
 
@@ -19,7 +21,9 @@ pub const MAX_D: usize = 3;
 /// Rotations must satisfy ||R^T R - I||_max <= this and |det R - 1| <= this.
 pub const ROTATION_TOLERANCE: f64 = 1e-6;
 
-/// One relative measurement x~_ij = (t~_ij, R~_ij) of x_i^{-1} x_j with weights (10).
+/// One relative measurement x~_ij = (t~_ij, R~_ij) of x_i^{-1} x_j with weights (10), stored in
+/// 80 bytes: R~_ij packed as four numbers ([`pack_rotation`]: the first column in 2D, the unit
+/// quaternion in 3D), decoded where a product needs it ([`Edge::rotation`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Edge {
@@ -27,8 +31,8 @@ pub struct Edge {
     pub i: u32,
     /// Dense index of the head pose.
     pub j: u32,
-    /// R~_ij, column-major with leading dimension d (only the first d*d entries are used).
-    pub r: [f64; 9],
+    /// R~_ij packed: 2D (cos, sin, 0, 0), 3D the unit quaternion (qx, qy, qz, qw).
+    pub q: [f64; 4],
     /// t~_ij (only the first d entries are used).
     pub t: [f64; 3],
     /// Rotational concentration kappa_ij > 0.
@@ -42,16 +46,29 @@ impl Edge {
     pub const ZERO: Edge = Edge {
         i: 0,
         j: 0,
-        r: [0.0; 9],
+        q: [0.0; 4],
         t: [0.0; 3],
         kappa: 0.0,
         tau: 0.0,
     };
 
-    /// Entry (row, col) of R~_ij for dimension `d`.
+    /// The measurement with R~_ij given as a matrix (column-major, leading dimension d), packed
+    /// ([`pack_rotation`]); [`Graph::new`] checks that it decodes to a rotation.
+    pub fn new(d: usize, i: u32, j: u32, r: &[f64; 9], t: [f64; 3], kappa: f64, tau: f64) -> Edge {
+        Edge {
+            i,
+            j,
+            q: pack_rotation(d, r),
+            t,
+            kappa,
+            tau,
+        }
+    }
+
+    /// R~_ij for dimension `d`, column-major with leading dimension d (decoded from `q`).
     #[inline]
-    pub fn rot(&self, d: usize, row: usize, col: usize) -> f64 {
-        self.r[col * d + row]
+    pub fn rotation(&self, d: usize) -> [f64; 9] {
+        unpack_rotation(d, &self.q)
     }
 }
 

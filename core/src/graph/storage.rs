@@ -144,14 +144,15 @@ impl<'a> GraphStorage<'a> {
         Ok(k)
     }
 
-    /// Add a measurement between original ids `a` -> `b`, validated (see [`validate_edge`]).
+    /// Add a measurement between original ids `a` -> `b` with its rotation packed (`q`, see
+    /// [`super::pack_rotation`]), validated (see [`validate_edge`]).
     #[allow(clippy::too_many_arguments)]
     pub fn push_edge(
         &mut self,
         d: u8,
         a: u64,
         b: u64,
-        r: [f64; 9],
+        q: [f64; 4],
         t: [f64; 3],
         kappa: f64,
         tau: f64,
@@ -173,7 +174,7 @@ impl<'a> GraphStorage<'a> {
         let mut e = Edge {
             i: 0,
             j: 0,
-            r,
+            q,
             t,
             kappa,
             tau,

@@ -3,13 +3,10 @@
 use super::{Edge, Pose, ROTATION_TOLERANCE};
 use crate::error::{Buffer, GraphError, Weight};
 
-/// Check one edge's numbers: finite, kappa and tau positive, R~ a rotation within tolerance.
+/// Check one edge's numbers: finite, kappa and tau positive, R~ a rotation within tolerance (and
+/// in 3D its quaternion of unit length within tolerance).
 pub fn validate_edge(d: usize, index: usize, e: &Edge) -> Result<(), GraphError> {
-    let dd = d * d;
-    if e.r[..dd]
-        .iter()
-        .chain(e.t[..d].iter())
-        .any(|x| !x.is_finite())
+    if e.q.iter().chain(e.t[..d].iter()).any(|x| !x.is_finite())
         || !e.kappa.is_finite()
         || !e.tau.is_finite()
     {
@@ -29,7 +26,13 @@ pub fn validate_edge(d: usize, index: usize, e: &Edge) -> Result<(), GraphError>
             value: e.tau,
         });
     }
-    let err = rotation_error(d, &e.r);
+    // The decoded matrix must be a rotation, and in 3D the quaternion itself unit (a non-unit one
+    // can still decode to a rotation, e.g. (0, 0, 0, w), but would be read back differently).
+    let mut err = rotation_error(d, &e.rotation(d));
+    if d == 3 {
+        let norm2: f64 = e.q.iter().map(|x| x * x).sum();
+        err = err.max(libm::fabs(norm2 - 1.0));
+    }
     if err > ROTATION_TOLERANCE {
         return Err(GraphError::NotRotation {
             edge: index,

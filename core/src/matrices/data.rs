@@ -233,13 +233,14 @@ pub fn objective(d: usize, edges: &[Edge], rot: &[f64], t: &[f64]) -> f64 {
         let (i, j) = (e.i as usize, e.j as usize);
         let ri = &rot[i * d * d..(i + 1) * d * d];
         let rj = &rot[j * d * d..(j + 1) * d * d];
+        let rm = e.rotation(d);
         let mut rot_term = 0.0;
         for a in 0..d {
             for b in 0..d {
                 // (R_i R~_ij)[a, b]
                 let mut s = 0.0;
                 for c in 0..d {
-                    s += ri[c * d + a] * e.rot(d, c, b);
+                    s += ri[c * d + a] * rm[b * d + c];
                 }
                 let diff = rj[b * d + a] - s;
                 rot_term += diff * diff;

@@ -50,6 +50,7 @@ pub(super) fn add_connection_laplacian<P: Positions>(
 ) {
     for e in edges {
         let (i, j) = (e.i as usize, e.j as usize);
+        let rm = e.rotation(d);
         for a in 0..d {
             add(p, values, off + d * i + a, off + d * i + a, e.kappa);
             add(p, values, off + d * j + a, off + d * j + a, e.kappa);
@@ -61,7 +62,7 @@ pub(super) fn add_connection_laplacian<P: Positions>(
                     off + d * i + a,
                     off + d * j + b,
                     -e.kappa,
-                    e.rot(d, a, b),
+                    rm[b * d + a],
                 );
             }
         }
@@ -107,6 +108,7 @@ pub fn fill_rotational_pinned<P: Positions>(
     };
     for e in edges {
         let (i, j) = (e.i as usize, e.j as usize);
+        let rm = e.rotation(d);
         for a in 0..d {
             if i != PIN {
                 add(p, values, d * i + a, d * i + a, e.kappa);
@@ -116,7 +118,7 @@ pub fn fill_rotational_pinned<P: Positions>(
             }
             if i != PIN && j != PIN {
                 for b in 0..d {
-                    add_prod(p, values, d * i + a, d * j + b, -e.kappa, e.rot(d, a, b));
+                    add_prod(p, values, d * i + a, d * j + b, -e.kappa, rm[b * d + a]);
                 }
             }
         }
@@ -154,6 +156,7 @@ fn edge_product(d: usize, e: &Edge, y: &[f64], r: usize, out: &mut [f64]) {
     let bs = r * d;
     let (i, j) = (e.i as usize, e.j as usize);
     let k = e.kappa;
+    let rm = e.rotation(d);
     for a in 0..d {
         for row in 0..r {
             let yi = y[i * bs + a * r + row];
@@ -162,7 +165,7 @@ fn edge_product(d: usize, e: &Edge, y: &[f64], r: usize, out: &mut [f64]) {
             out[j * bs + a * r + row] += k * yj;
         }
         for b in 0..d {
-            let rab = k * e.rot(d, a, b);
+            let rab = k * rm[b * d + a];
             for row in 0..r {
                 // (Y_j R^T)[:, a] = sum_b Y_j[:, b] R[a, b]; (Y_i R)[:, b] = sum_a Y_i[:, a] R[a, b]
                 let yjb = y[j * bs + b * r + row];
@@ -210,13 +213,14 @@ fn product_dr<const D: usize, const R: usize>(edges: &[Edge], y: &[f64], out: &m
         let (yi, yj) = (yi.as_chunks::<R>().0, yj.as_chunks::<R>().0);
         let (oi, oj) = (oi.as_chunks_mut::<R>().0, oj.as_chunks_mut::<R>().0);
         let k = e.kappa;
+        let rm = e.rotation(D);
         for a in 0..D {
             for c in 0..R {
                 oi[a][c] += k * yi[a][c];
                 oj[a][c] += k * yj[a][c];
             }
             for b in 0..D {
-                let rab = k * e.rot(D, a, b);
+                let rab = k * rm[b * D + a];
                 for c in 0..R {
                     oi[a][c] -= rab * yj[b][c];
                     oj[b][c] -= rab * yi[a][c];
@@ -271,10 +275,11 @@ pub fn connection_laplacian_norm_bound(
     for e in edges {
         // Diagonal kappa plus the absolute row sum of -kappa R~ (at most kappa sqrt(d)).
         let mut worst: f64 = 0.0;
+        let rm = e.rotation(d);
         for a in 0..d {
             let mut s = 0.0;
             for b in 0..d {
-                s += libm::fabs(e.rot(d, a, b));
+                s += libm::fabs(rm[b * d + a]);
             }
             worst = worst.max(s);
         }

@@ -68,8 +68,10 @@ impl Failure {
     }
 }
 
-/// A planar quarter turn, column-major 2x2 in the first four entries.
-const QUARTER_TURN: [f64; 9] = [0.0, 1.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+/// A quarter turn, packed as an edge stores a planar rotation (cos, sin, 0, 0).
+const QUARTER_TURN: [f64; 4] = [0.0, 1.0, 0.0, 0.0];
+/// No turn, packed.
+const NO_TURN: [f64; 4] = [1.0, 0.0, 0.0, 0.0];
 
 /// Build a small 2D graph (a square loop plus a separate edge), find its components, use an arena.
 pub fn run() -> Result<Report, Failure> {
@@ -101,7 +103,7 @@ pub fn run() -> Result<Report, Failure> {
             2,
             black_box(7),
             black_box(5),
-            Pose::identity(2).r,
+            NO_TURN,
             [0.5, 0.0, 0.0],
             1.0,
             1.0,
@@ -109,7 +111,7 @@ pub fn run() -> Result<Report, Failure> {
         .map_err(|_| Failure::PushEdge)?;
     // A non-positive kappa must be a typed error, not a panic.
     if storage
-        .push_edge(2, 1, 2, Pose::identity(2).r, [0.0; 3], black_box(-1.0), 1.0)
+        .push_edge(2, 1, 2, NO_TURN, [0.0; 3], black_box(-1.0), 1.0)
         .is_ok()
     {
         return Err(Failure::BadEdgeAccepted);

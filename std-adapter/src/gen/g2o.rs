@@ -97,7 +97,7 @@ pub fn write_g2o_edge<W: Write>(out: &mut W, d: usize, e: &Edge) -> io::Result<(
             &[
                 e.t[0],
                 e.t[1],
-                angle_2d(&e.r),
+                libm::atan2(e.q[1], e.q[0]),
                 e.tau,
                 0.0,
                 0.0,
@@ -108,7 +108,7 @@ pub fn write_g2o_edge<W: Write>(out: &mut W, d: usize, e: &Edge) -> io::Result<(
         )?;
     } else {
         write!(out, "EDGE_SE3:QUAT {} {}", e.i, e.j)?;
-        let q = quaternion_from_rotation(&e.r);
+        let q = e.q;
         write_nums(out, &[e.t[0], e.t[1], e.t[2], q[0], q[1], q[2], q[3]])?;
         let diag = [
             e.tau,

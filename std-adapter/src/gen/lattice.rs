@@ -221,7 +221,7 @@ pub fn cube(params: &CubeParams) -> Cube {
             Edge {
                 i: i as u32,
                 j: j as u32,
-                r,
+                q: packed(d, &r),
                 t,
                 kappa,
                 tau,
@@ -234,5 +234,16 @@ pub fn cube(params: &CubeParams) -> Cube {
         edges,
         odometry: n - 1,
         truth,
+    }
+}
+
+/// R packed as an edge stores it: the first column in 2D, and in 3D the quaternion the g2o writer
+/// prints ([`super::quaternion_from_rotation`]), so a generated graph and its file hold the same
+/// numbers.
+fn packed(d: usize, r: &[f64; 9]) -> [f64; 4] {
+    if d == 2 {
+        [r[0], r[1], 0.0, 0.0]
+    } else {
+        super::quaternion_from_rotation(r)
     }
 }

@@ -315,13 +315,13 @@ fn odometry_guess(d: usize, n: usize, edges: &[Edge]) -> Vec<Pose> {
                     (
                         j,
                         Pose {
-                            r: mat_mul(d, &pv.r, &e.r),
+                            r: mat_mul(d, &pv.r, &e.rotation(d)),
                             t,
                         },
                     )
                 } else {
                     // x_i = x_j z_ij^-1: R_i = R_j R~^T, t_i = t_j - R_i t~
-                    let r = mat_mul(d, &pv.r, &transpose(d, &e.r));
+                    let r = mat_mul(d, &pv.r, &transpose(d, &e.rotation(d)));
                     let rt = mat_vec(d, &r, &e.t);
                     let mut t = pv.t;
                     (0..d).for_each(|a| t[a] -= rt[a]);
@@ -477,10 +477,11 @@ fn factrs_problem(d: usize, edges: &[Edge], init: &[Pose], model: Model) -> (FGr
     }
     for e in edges {
         let (sk, st) = (e.kappa.sqrt(), e.tau.sqrt());
+        let er = e.rotation(d);
         match (model, d) {
             (Model::Chordal, 2) => {
                 let res = Chordal2 {
-                    r: [e.r[0], e.r[1], e.r[2], e.r[3]],
+                    r: [er[0], er[1], er[2], er[3]],
                     t: [e.t[0], e.t[1]],
                     sqrt_kappa: sk,
                     sqrt_tau: st,
@@ -489,7 +490,7 @@ fn factrs_problem(d: usize, edges: &[Edge], init: &[Pose], model: Model) -> (FGr
             }
             (Model::Chordal, _) => {
                 let res = Chordal3 {
-                    r: e.r,
+                    r: er,
                     t: e.t,
                     sqrt_kappa: sk,
                     sqrt_tau: st,
@@ -497,13 +498,13 @@ fn factrs_problem(d: usize, edges: &[Edge], init: &[Pose], model: Model) -> (FGr
                 graph.add_factor(fac![res, (X(e.i), X(e.j))]);
             }
             (Model::Between, 2) => {
-                let z = se2_of(&Pose { r: e.r, t: e.t });
+                let z = se2_of(&Pose { r: er, t: e.t });
                 let inf = Vector3::new(2.0 * e.kappa, e.tau, e.tau);
                 let noise = GaussianNoise::<3>::from_vec_inf(inf.as_view());
                 graph.add_factor(fac![BetweenResidual::new(z), (X(e.i), X(e.j)), noise]);
             }
             (Model::Between, _) => {
-                let z = se3_of(&Pose { r: e.r, t: e.t });
+                let z = se3_of(&Pose { r: er, t: e.t });
                 let rk = 2.0 * e.kappa;
                 let inf = Vector6::new(rk, rk, rk, e.tau, e.tau, e.tau);
                 let noise = GaussianNoise::<6>::from_vec_inf(inf.as_view());

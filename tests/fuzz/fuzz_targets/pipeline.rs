@@ -9,7 +9,8 @@
 
 use arbitrary::Arbitrary;
 use libfuzzer_sys::fuzz_target;
-use sesync_core::g2o::{quaternion_to_rotation, rotation_2d};
+use sesync_core::g2o::unit_quaternion;
+use sesync_core::graph::rotation::planar_rotation;
 use sesync_core::plan::Plan;
 use sesync_core::solver::{solve, Options, Report, Status};
 use sesync_core::trust_region::WorkLimits;
@@ -74,18 +75,16 @@ struct Input {
     r_max_extra: u8,
 }
 
-fn rotation(d: usize, e: &RawEdge) -> [f64; 9] {
+/// The packed rotation of an edge: raw numbers (any four, which validation must judge) or a
+/// planar angle / quaternion through the reader's conversions.
+fn packed(d: usize, e: &RawEdge) -> [f64; 4] {
     let q = e.q.map(Num::get);
-    if d == 2 {
-        if e.raw_rotation {
-            [q[0], q[1], 0.0, q[2], q[3], 0.0, 0.0, 0.0, 0.0]
-        } else {
-            rotation_2d(q[0])
-        }
-    } else if e.raw_rotation {
-        [q[0], q[1], q[2], q[3], q[0], q[1], q[2], q[3], q[0]]
+    if e.raw_rotation {
+        q
+    } else if d == 2 {
+        planar_rotation(q[0])
     } else {
-        quaternion_to_rotation(q).unwrap_or([f64::NAN; 9])
+        unit_quaternion(q).unwrap_or([f64::NAN; 4])
     }
 }
 
@@ -126,7 +125,7 @@ fuzz_target!(|input: Input| {
         .map(|e| Edge {
             i: e.i as u32 % n as u32,
             j: e.j as u32 % n as u32,
-            r: rotation(d, e),
+            q: packed(d, e),
             t: e.t.map(Num::get),
             kappa: e.kappa.get(),
             tau: e.tau.get(),
