@@ -346,7 +346,7 @@ fn reads_small_2d_graph() {
     assert_eq!(g.poses[0], Some(Pose::identity(2)));
     let p = g.poses[1].unwrap();
     assert_eq!(p.t[..2], [1.5, -0.25]);
-    assert_close(&p.r[..4], &[c, s, -s, c], 1e-15);
+    assert_close(&p.rotation(2)[..4], &[c, s, -s, c], 1e-15);
     assert_eq!(g.poses[2], None);
 }
 
@@ -514,7 +514,7 @@ fn assert_same_graph(a: &Loaded, b: &Loaded) {
         match (p, q) {
             (Some(p), Some(q)) => {
                 assert_eq!(p.t, q.t);
-                assert_close(&p.r, &q.r, 1e-15);
+                assert_close(&p.rotation(a.d), &q.rotation(a.d), 1e-15);
             }
             (None, None) => {}
             _ => panic!("initial guesses differ: {p:?} vs {q:?}"),
@@ -559,7 +559,7 @@ fn round_trip_3d() {
 fn writer_formats_extreme_numbers_compactly_and_exactly() {
     let mut sink = Sink::default();
     let pose = Pose {
-        r: Pose::IDENTITY.r,
+        q: Pose::IDENTITY.q,
         t: [1e-300, -6.02214076e23, 0.1],
     };
     write_vertex(&mut sink, 3, 42, &pose).unwrap();
@@ -633,8 +633,16 @@ fn quaternion_round_trip_covers_every_shepperd_branch() {
 // validated as a rotation with the edge's index in the error.
 
 #[test]
-fn an_edge_is_80_bytes() {
+fn an_edge_is_80_bytes_and_a_pose_56() {
     assert_eq!(core::mem::size_of::<Edge>(), 80);
+    assert_eq!(core::mem::size_of::<Pose>(), 56);
+    // The identities of either dimension decode to the identity matrix.
+    assert_eq!(Pose::identity(2).rotation(2)[..4], [1.0, 0.0, 0.0, 1.0]);
+    assert_eq!(
+        Pose::identity(3).rotation(3),
+        [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    );
+    assert_eq!(Pose::IDENTITY, Pose::identity(3));
 }
 
 #[test]

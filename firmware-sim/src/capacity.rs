@@ -85,7 +85,7 @@ pub fn synthetic_edges(d: usize, n: usize, m: usize) -> Result<Vec<Edge>, String
         }
     }
     let want = (m - (n - 1)).min(candidates.len());
-    let r = Pose::identity(d).r;
+    let r = Pose::identity(d).rotation(d);
     let edge = |i: usize, j: usize| Edge::new(d, i as u32, j as u32, &r, [1.0, 0.0, 0.0], 1.0, 1.0);
     let mut edges: Vec<Edge> = (0..n - 1).map(|k| edge(k, k + 1)).collect();
     for t in 0..want {

@@ -80,10 +80,10 @@ fn poses_from(d: usize, rot: &[f64], t: &[f64]) -> Vec<Pose> {
     rot.chunks_exact(d * d)
         .zip(t.chunks_exact(d))
         .map(|(r, t)| {
-            let mut p = Pose::identity(d);
-            p.r[..d * d].copy_from_slice(r);
-            p.t[..d].copy_from_slice(t);
-            p
+            let (mut rm, mut tv) = ([0.0; 9], [0.0; 3]);
+            rm[..d * d].copy_from_slice(r);
+            tv[..d].copy_from_slice(t);
+            Pose::new(d, &rm, tv)
         })
         .collect()
 }
@@ -184,7 +184,10 @@ pub fn export_matrices(
     )?;
 
     let shape = Shape { r: d, d, n };
-    let y: Vec<f64> = poses.iter().flat_map(|p| p.r[..d * d].to_vec()).collect();
+    let y: Vec<f64> = poses
+        .iter()
+        .flat_map(|p| p.rotation(d)[..d * d].to_vec())
+        .collect();
     let mut yq = vec![0.0; y.len()];
     dm.q_product(&y, d, &mut yq).map_err(|e| fail(&e))?;
     let mut lambda = vec![0.0; d * d * n];

@@ -474,7 +474,7 @@ fn core_reader_round_trip() {
         for k in 0..c.n {
             let x = g.initial_pose(k).unwrap();
             for q in 0..d * d {
-                assert!((x.r[q] - c.truth[k].r[q]).abs() < 1e-14);
+                assert!((x.rotation(d)[q] - c.truth[k].r[q]).abs() < 1e-14);
             }
             assert_eq!(&x.t[..d], &c.truth[k].t[..d]);
         }

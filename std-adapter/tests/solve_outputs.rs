@@ -155,7 +155,10 @@ fn quiet_run_writes_g2o_and_tum_that_read_back() {
             .map(|k| (gw.id(k), gw.initial_pose(k).unwrap()))
             .collect();
         let poses: Vec<_> = (0..gi.n()).map(|k| by_id[&gi.id(k)]).collect();
-        let rot: Vec<f64> = poses.iter().flat_map(|p| p.r[..d * d].to_vec()).collect();
+        let rot: Vec<f64> = poses
+            .iter()
+            .flat_map(|p| p.rotation(d)[..d * d].to_vec())
+            .collect();
         let t: Vec<f64> = poses.iter().flat_map(|p| p.t[..d].to_vec()).collect();
         let f_written = objective(d, gi.edges(), &rot, &t);
         assert!(
@@ -178,7 +181,7 @@ fn quiet_run_writes_g2o_and_tum_that_read_back() {
             let r = rotation_of(q);
             for a in 0..d {
                 for b in 0..d {
-                    let want = pose.r[b * d + a];
+                    let want = pose.rotation(d)[b * d + a];
                     assert!((r[a][b] - want).abs() < 1e-9, "{id}: R[{a}][{b}]");
                 }
             }
@@ -487,7 +490,7 @@ fn export_writes_matrices_that_match_the_core() {
             for b in 0..d {
                 x[b][k] = pose.t[b] - poses[PIN].t[b];
                 for a in 0..d {
-                    x[b][n + d * k + a] = pose.r[a * d + b];
+                    x[b][n + d * k + a] = pose.rotation(d)[a * d + b];
                 }
             }
         }

@@ -7,7 +7,8 @@
 //! matrix has A[tail, e] = -1 and A[head, e] = +1, so L(W^tau) = A Omega A^T and V~ = A Omega T~.
 
 use nalgebra::{DMatrix, DVector};
-use sesync_core::graph::{Edge, Pose};
+use sesync_core::graph::Edge;
+use sesync_std::gen::Frame;
 
 /// The d x d rotation of an edge or pose (column-major, leading dimension d).
 pub fn mat(d: usize, r: &[f64; 9]) -> DMatrix<f64> {
@@ -264,7 +265,7 @@ pub fn objective_rotations(q: &DMatrix<f64>, d: usize, rotations: &[[f64; 9]]) -
 
 /// The objective (11) of Problem 1, edge by edge (no 1/2 factor):
 /// sum_e kappa_e ||R_j - R_i R~_ij||_F^2 + tau_e ||t_j - t_i - R_i t~_ij||_2^2.
-pub fn objective_11(d: usize, edges: &[Edge], poses: &[Pose]) -> f64 {
+pub fn objective_11(d: usize, edges: &[Edge], poses: &[Frame]) -> f64 {
     let mut f = 0.0;
     for e in edges {
         let (pi, pj) = (&poses[e.i as usize], &poses[e.j as usize]);
@@ -277,7 +278,7 @@ pub fn objective_11(d: usize, edges: &[Edge], poses: &[Pose]) -> f64 {
 }
 
 /// The quadratic form (17a): (t; vec R)^T (M kron I_d) (t; vec R), evaluated block by block.
-pub fn objective_17(d: usize, n: usize, edges: &[Edge], poses: &[Pose]) -> f64 {
+pub fn objective_17(d: usize, n: usize, edges: &[Edge], poses: &[Frame]) -> f64 {
     let m = m_matrix(d, n, edges);
     // x is (n + dn) blocks of d: the translations, then the columns of R.
     let mut x: Vec<DVector<f64>> = poses.iter().map(|p| vec_d(d, &p.t)).collect();
@@ -359,11 +360,11 @@ pub fn translations_20(
 }
 
 /// Poses from rotations and translations.
-pub fn poses(rotations: &[[f64; 9]], translations: &[[f64; 3]]) -> Vec<Pose> {
+pub fn poses(rotations: &[[f64; 9]], translations: &[[f64; 3]]) -> Vec<Frame> {
     rotations
         .iter()
         .zip(translations)
-        .map(|(&r, &t)| Pose { r, t })
+        .map(|(&r, &t)| Frame { r, t })
         .collect()
 }
 

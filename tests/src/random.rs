@@ -16,8 +16,8 @@
 //!    weight is multiplied by exp(spread (2u - 1)), kappa first), then the measurement noise of (10)
 //!    ([`sesync_std::gen::measure`]).
 
-use sesync_core::graph::{Edge, Graph, Pose};
-use sesync_std::gen::{measure, sample_uniform_rotation, SplitMix64};
+use sesync_core::graph::{Edge, Graph};
+use sesync_std::gen::{measure, sample_uniform_rotation, Frame, SplitMix64};
 
 /// Shape of the spanning tree that keeps the graph connected.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -88,7 +88,7 @@ pub struct RandomGraph {
     /// Measurements (dense vertex indices).
     pub edges: Vec<Edge>,
     /// Ground-truth poses.
-    pub truth: Vec<Pose>,
+    pub truth: Vec<Frame>,
 }
 
 impl RandomGraph {
@@ -165,14 +165,14 @@ pub fn generate(spec: &Spec) -> RandomGraph {
     );
     let mut rng = SplitMix64::new(spec.seed);
 
-    let truth: Vec<Pose> = (0..n)
+    let truth: Vec<Frame> = (0..n)
         .map(|_| {
             let r = sample_uniform_rotation(&mut rng, d);
             let mut t = [0.0; 3];
             for tk in t.iter_mut().take(d) {
                 *tk = spec.translation_scale * rng.gaussian();
             }
-            Pose { r, t }
+            Frame { r, t }
         })
         .collect();
 

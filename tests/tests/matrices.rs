@@ -11,7 +11,8 @@ use sesync_core::matrices::{
 };
 use sesync_core::sparse::LPositions;
 use sesync_core::stiefel::{project_tangent, Shape};
-use sesync_core::{Arena, Pose};
+use sesync_core::Arena;
+use sesync_std::gen::Frame;
 use sesync_tests::dense;
 use sesync_tests::random::random_graph;
 
@@ -227,9 +228,9 @@ fn objective_and_translations_match_dense() {
         let rr = dense::rotation_block_row(d, &rots);
         let f_q = (&rr * &q * rr.transpose()).trace();
         let f_11 = objective(d, &g.edges, &rot, &t);
-        let poses: Vec<Pose> = (0..n)
+        let poses: Vec<Frame> = (0..n)
             .map(|k| {
-                let mut p = Pose {
+                let mut p = Frame {
                     r: rots[k],
                     t: [0.0; 3],
                 };

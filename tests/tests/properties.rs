@@ -13,6 +13,7 @@ use sesync_core::plan::Plan;
 use sesync_core::solver::{solve, Initialization, Options, Preconditioner, Report, Status};
 use sesync_core::trust_region::WorkLimits;
 use sesync_core::{Arena, Edge, Graph, Pose, Req};
+use sesync_std::gen::Frame;
 use sesync_tests::random::{disjoint_union, generate, relabelled, RandomGraph, Spec, Tree};
 
 /// One solve: the plan, and the result in an arena of exactly the planned size whose buffers
@@ -199,7 +200,7 @@ proptest! {
         prop_assert_eq!(ra.cost.to_bits(), rb.cost.to_bits());
         prop_assert_eq!(ra.lower_bound.to_bits(), rb.lower_bound.to_bits());
         for (p, q) in a.poses.iter().zip(&b.poses) {
-            let bits = |x: &Pose| x.r.iter().chain(&x.t).map(|v| v.to_bits()).collect::<Vec<_>>();
+            let bits = |x: &Pose| x.q.iter().chain(&x.t).map(|v| v.to_bits()).collect::<Vec<_>>();
             prop_assert_eq!(bits(p), bits(q));
         }
         prop_assert_eq!(a.high_water, b.high_water);
@@ -305,7 +306,7 @@ fn relabelling_and_reversing_edges_keep_the_cost() {
 }
 
 /// Relative pose x_i^-1 x_j of an estimate: (R_i^T R_j, R_i^T (t_j - t_i)).
-fn relative(d: usize, a: &Pose, b: &Pose) -> ([f64; 9], [f64; 3]) {
+fn relative(d: usize, a: &Frame, b: &Frame) -> ([f64; 9], [f64; 3]) {
     let mut r = [0.0; 9];
     let mut t = [0.0; 3];
     for row in 0..d {
@@ -397,7 +398,8 @@ fn exact_measurements_recover_the_truth() {
             assert!(r.cost.abs() <= 1e-9, "{}", r.cost);
             for e in &g.edges {
                 let (i, j) = (e.i as usize, e.j as usize);
-                let (re, te) = relative(d, &out.poses[i], &out.poses[j]);
+                let (pi, pj) = (Frame::of(d, &out.poses[i]), Frame::of(d, &out.poses[j]));
+                let (re, te) = relative(d, &pi, &pj);
                 let (rt, tt) = relative(d, &g.truth[i], &g.truth[j]);
                 for (a, b) in re.iter().zip(&rt) {
                     assert!((a - b).abs() < 1e-6, "d={d} seed {seed}");

@@ -94,7 +94,7 @@ fn the_rigorous_test_carries_the_schur_amplification() {
     // Lambda at the rounded rotations Y = R (rank d; block i, column a, row c = R_i[c, a]).
     let mut y = vec![0.0; d * d * n];
     for (i, p) in sol.poses.iter().enumerate() {
-        y[i * d * d..(i + 1) * d * d].copy_from_slice(&p.r[..d * d]);
+        y[i * d * d..(i + 1) * d * d].copy_from_slice(&p.rotation(d)[..d * d]);
     }
     let mut buf = vec![0.0f64; 12_000_000];
     let mut arena = Arena::new(&mut buf);
@@ -153,7 +153,7 @@ fn the_rigorous_test_carries_the_schur_amplification() {
                 }
                 for (i, p) in sol.poses.iter().enumerate() {
                     for a in 0..d {
-                        z[n + d * i + a] = p.r[a * d + c];
+                        z[n + d * i + a] = p.rotation(d)[a * d + c];
                     }
                 }
                 // z^T fl(M) z in double-double over the stored triangle (factor order slots).

@@ -7,9 +7,7 @@ use embedded_io::Read;
 
 use super::{IGNORED_TAGS, TAG_EDGE_SE2, TAG_EDGE_SE3, TAG_FIX, TAG_VERTEX_SE2, TAG_VERTEX_SE3};
 use crate::error::{ParseError, ParseErrorKind, Weight};
-use crate::graph::rotation::{
-    planar_rotation, quaternion_to_rotation, rotation_2d, unit_quaternion,
-};
+use crate::graph::rotation::{planar_rotation, unit_quaternion};
 use crate::graph::{GraphStorage, Pose};
 
 /// How tolerant the reader is.
@@ -380,7 +378,7 @@ fn vertex_2d(
     let v = id(f[0], 0)?;
     let p: [f64; 3] = nums(&f, 1)?;
     let pose = Pose {
-        r: rotation_2d(p[2]),
+        q: planar_rotation(p[2]),
         t: [p[0], p[1], 0.0],
     };
     storage
@@ -398,9 +396,9 @@ fn vertex_3d(
     let v = id(f[0], 0)?;
     let t: [f64; 3] = nums(&f, 1)?;
     let q: [f64; 4] = nums(&f, 4)?;
-    let r = quaternion_to_rotation(q).ok_or(ParseErrorKind::BadQuaternion)?;
+    let q = unit_quaternion(q).ok_or(ParseErrorKind::BadQuaternion)?;
     storage
-        .set_pose(3, v, Pose { r, t })
+        .set_pose(3, v, Pose { q, t })
         .map_err(ParseErrorKind::Graph)?;
     Ok(false)
 }

@@ -5,7 +5,6 @@ use core::fmt::{self, Write as _};
 use embedded_io::{Error as _, Write};
 
 use super::{TAG_EDGE_SE2, TAG_EDGE_SE3, TAG_VERTEX_SE2, TAG_VERTEX_SE3};
-use crate::graph::rotation::rotation_to_quaternion;
 use crate::graph::{Edge, Graph, Pose};
 
 /// Why writing failed.
@@ -114,11 +113,11 @@ pub fn write_vertex<W: Write>(w: &mut W, d: usize, id: u64, pose: &Pose) -> Resu
     check_d(d)?;
     let mut line = OutLine::new();
     let res = if d == 2 {
-        let theta = libm::atan2(pose.r[1], pose.r[0]);
+        let theta = libm::atan2(pose.q[1], pose.q[0]);
         write!(line, "{TAG_VERTEX_SE2} {id}")
             .and_then(|_| line.nums(&[pose.t[0], pose.t[1], theta]))
     } else {
-        let q = rotation_to_quaternion(&pose.r);
+        let q = pose.q;
         write!(line, "{TAG_VERTEX_SE3} {id}")
             .and_then(|_| line.nums(&pose.t))
             .and_then(|_| line.nums(&q))

@@ -72,29 +72,45 @@ impl Edge {
     }
 }
 
-/// A pose (R, t) in SE(d), the same layout as an edge's measurement.
+/// A pose (R, t) in SE(d), 56 bytes, its rotation packed as an edge's is ([`pack_rotation`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Pose {
-    /// Rotation, column-major with leading dimension d.
-    pub r: [f64; 9],
-    /// Translation.
+    /// R packed: 2D (cos, sin, 0, 0), 3D the unit quaternion (qx, qy, qz, qw).
+    pub q: [f64; 4],
+    /// Translation (only the first d entries are used).
     pub t: [f64; 3],
 }
 
 impl Pose {
-    /// The identity pose.
+    /// The 3D identity (qw = 1); also a placeholder for filling output buffers of either
+    /// dimension. [`Pose::identity`] gives the identity of a given dimension.
     pub const IDENTITY: Pose = Pose {
-        r: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+        q: [0.0, 0.0, 0.0, 1.0],
         t: [0.0; 3],
     };
 
-    /// Identity for dimension `d` (leading dimension d).
+    /// The identity for dimension `d`.
     pub fn identity(d: usize) -> Pose {
-        let mut r = [0.0; 9];
-        for k in 0..d.min(MAX_D) {
-            r[k * d + k] = 1.0;
+        let q = if d == 2 {
+            [1.0, 0.0, 0.0, 0.0]
+        } else {
+            [0.0, 0.0, 0.0, 1.0]
+        };
+        Pose { q, t: [0.0; 3] }
+    }
+
+    /// The pose with R given as a matrix (column-major, leading dimension d), packed.
+    pub fn new(d: usize, r: &[f64; 9], t: [f64; 3]) -> Pose {
+        Pose {
+            q: pack_rotation(d, r),
+            t,
         }
-        Pose { r, t: [0.0; 3] }
+    }
+
+    /// R for dimension `d`, column-major with leading dimension d (decoded from `q`).
+    #[inline]
+    pub fn rotation(&self, d: usize) -> [f64; 9] {
+        unpack_rotation(d, &self.q)
     }
 }

@@ -173,13 +173,11 @@ fn write_poses(
     poses: &mut [Pose],
 ) {
     for k in 0..n {
-        let mut pose = Pose {
-            r: [0.0; 9],
-            t: [0.0; 3],
-        };
-        pose.r[..d * d].copy_from_slice(&rot[k * d * d..(k + 1) * d * d]);
-        pose.t[..d].copy_from_slice(&trans[k * d..(k + 1) * d]);
+        let mut r = [0.0; 9];
+        r[..d * d].copy_from_slice(&rot[k * d * d..(k + 1) * d * d]);
+        let mut t = [0.0; 3];
+        t[..d].copy_from_slice(&trans[k * d..(k + 1) * d]);
         let slot = map.map_or(k, |m| m[k] as usize);
-        poses[slot] = pose;
+        poses[slot] = Pose::new(d, &r, t);
     }
 }

@@ -3,9 +3,10 @@
 
 use std::io::{self, Write};
 
-use sesync_core::graph::{Edge, Pose};
+use sesync_core::graph::Edge;
 
 use super::lattice::{cube, CubeParams};
+use super::noise::Frame;
 
 /// Unit quaternion (qx, qy, qz, qw) with qw >= 0 of a column-major 3x3 rotation, by Shepperd's
 /// method (the largest of |qw|, |qx|, |qy|, |qz| is computed from the diagonal, the rest from
@@ -130,7 +131,7 @@ pub fn write_g2o_edge<W: Write>(out: &mut W, d: usize, e: &Edge) -> io::Result<(
 }
 
 /// Write `VERTEX_SE2 id x y theta` or `VERTEX_SE3:QUAT id x y z qx qy qz qw`.
-pub fn write_g2o_vertex<W: Write>(out: &mut W, d: usize, id: usize, p: &Pose) -> io::Result<()> {
+pub fn write_g2o_vertex<W: Write>(out: &mut W, d: usize, id: usize, p: &Frame) -> io::Result<()> {
     if d == 2 {
         write!(out, "VERTEX_SE2 {id}")?;
         write_nums(out, &[p.t[0], p.t[1], angle_2d(&p.r)])?;
@@ -148,7 +149,7 @@ pub fn write_g2o<W: Write>(
     mut out: W,
     d: usize,
     edges: &[Edge],
-    vertices: Option<&[Pose]>,
+    vertices: Option<&[Frame]>,
 ) -> io::Result<()> {
     assert!(d == 2 || d == 3, "g2o writer supports d = 2, 3");
     if let Some(vs) = vertices {

@@ -1,9 +1,9 @@
 //! The cube of Section 6.1: its parameters, the lattice walk, ground truth, loop closures and
 //! measurements.
 
-use sesync_core::graph::{Edge, Pose};
+use sesync_core::graph::Edge;
 
-use super::noise::{measure, rotation_2d, sample_uniform_rotation};
+use super::noise::{measure, rotation_2d, sample_uniform_rotation, Frame};
 use super::rng::SplitMix64;
 
 /// Ground-truth orientation of the cube's poses.
@@ -69,7 +69,7 @@ pub struct Cube {
     /// Number of odometry edges (n - 1).
     pub odometry: usize,
     /// Ground-truth poses x_0..x_{n-1}.
-    pub truth: Vec<Pose>,
+    pub truth: Vec<Frame>,
 }
 
 /// Lattice coordinates of the k-th pose of the walk: a boustrophedon through each layer, every odd
@@ -173,7 +173,7 @@ pub fn cube(params: &CubeParams) -> Cube {
         for c in 0..d {
             t[c] = spacing * points[k][c] as f64;
         }
-        truth.push(Pose { r, t });
+        truth.push(Frame { r, t });
     }
 
     // 2-3. Topology.

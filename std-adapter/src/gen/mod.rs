@@ -34,7 +34,7 @@ pub use lattice::{cube, lattice_point, Cube, CubeParams, Orientation};
 pub use noise::{
     identity, langevin_angular_sd, mat_mul, mat_tmul, mat_tvec, measure, rotation_2d,
     rotation_axis_angle, sample_langevin, sample_uniform_rotation, sample_unit_sphere,
-    sample_von_mises,
+    sample_von_mises, Frame,
 };
 pub use rng::SplitMix64;
 

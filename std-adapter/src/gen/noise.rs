@@ -169,14 +169,39 @@ pub fn mat_tvec(d: usize, a: &[f64; 9], x: &[f64; 3]) -> [f64; 3] {
     y
 }
 
+/// A pose with its rotation as a matrix (column-major, leading dimension d): the generators'
+/// ground truth, kept unpacked so measurements are drawn from the exact rotations.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Frame {
+    /// Rotation, column-major with leading dimension d.
+    pub r: [f64; 9],
+    /// Translation (the first d entries).
+    pub t: [f64; 3],
+}
+
+impl Frame {
+    /// The frame of a (packed) pose.
+    pub fn of(d: usize, p: &Pose) -> Frame {
+        Frame {
+            r: p.rotation(d),
+            t: p.t,
+        }
+    }
+
+    /// The pose, its rotation packed.
+    pub fn pose(&self, d: usize) -> Pose {
+        Pose::new(d, &self.r, self.t)
+    }
+}
+
 /// The measurement (10) of x_i^{-1} x_j: R~ = R_i^T R_j P with P ~ Langevin(I, kappa) (skipped when
 /// kappa = +inf) and t~ = R_i^T (t_j - t_i) + N(0, I/tau) (skipped when tau = +inf). Draws the
 /// rotation noise first (Algorithm 4), then d Gaussians for the translation.
 pub fn measure(
     rng: &mut SplitMix64,
     d: usize,
-    xi: &Pose,
-    xj: &Pose,
+    xi: &Frame,
+    xj: &Frame,
     kappa: f64,
     tau: f64,
 ) -> ([f64; 9], [f64; 3]) {

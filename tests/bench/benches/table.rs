@@ -32,8 +32,8 @@ use sesync_bench_table::{
 use sesync_core::g2o::{quaternion_to_rotation, rotation_to_quaternion};
 use sesync_core::matrices::objective;
 use sesync_core::solver::Options;
-use sesync_core::{Edge, Graph, Pose};
-use sesync_std::gen::{cube, CubeParams};
+use sesync_core::{Edge, Graph};
+use sesync_std::gen::{cube, CubeParams, Frame as Pose};
 use sesync_std::solve::{solve_graph, status_name, HostSolution};
 use sesync_std::{read_graph, ReadOptions};
 
@@ -300,7 +300,7 @@ fn odometry_guess(d: usize, n: usize, edges: &[Edge]) -> Vec<Pose> {
         if poses[root].is_some() {
             continue;
         }
-        poses[root] = Some(Pose::identity(d));
+        poses[root] = Some(Pose::of(d, &sesync_core::Pose::identity(d)));
         let mut queue = VecDeque::from([root]);
         while let Some(v) = queue.pop_front() {
             let Some(pv) = poses[v] else { continue };
@@ -336,7 +336,7 @@ fn odometry_guess(d: usize, n: usize, edges: &[Edge]) -> Vec<Pose> {
     }
     poses
         .into_iter()
-        .map(|p| p.unwrap_or(Pose::identity(d)))
+        .map(|p| p.unwrap_or(Pose::of(d, &sesync_core::Pose::identity(d))))
         .collect()
 }
 
@@ -563,7 +563,10 @@ fn child_factrs(
     let (d, n, edges) = (g.d(), g.n(), g.edges());
     let from_vertices = (0..n).all(|k| g.initial_pose(k).is_some());
     let init: Vec<Pose> = if from_vertices {
-        (0..n).filter_map(|k| g.initial_pose(k)).collect()
+        (0..n)
+            .filter_map(|k| g.initial_pose(k))
+            .map(|p| Pose::of(d, &p))
+            .collect()
     } else {
         odometry_guess(d, n, edges)
     };
