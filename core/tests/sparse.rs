@@ -338,10 +338,55 @@ fn with_factor<R>(
     let mut arena = Arena::new(&mut fb);
     let sym = SymbolicCholesky::analyze_with(a, ordering, &mut arena).unwrap();
     // With the copy of A that the a posteriori residual needs.
-    let mut fb2 = buffer(NumericCholesky::req_of(n, sym.nnz_a(), sym.nnz_l(), true));
+    let mut fb2 = buffer(NumericCholesky::req_of(
+        n,
+        sym.nnz_a(),
+        sym.nnz_l(),
+        true,
+        true,
+    ));
     let mut arena2 = Arena::new(&mut fb2);
     let mut num = NumericCholesky::new_keeping_a(&sym, &mut arena2).unwrap();
     f(&sym, &mut num, &v)
+}
+
+#[test]
+fn a_factor_without_solves_factors_the_same_and_refuses_to_solve() {
+    let mut rng = Rng(4343);
+    for (n, block) in [(12, 3), (30, 4), (41, 1)] {
+        let m = random_block_spd(&mut rng, n, block, 0.25);
+        with_factor(&m, Ordering::Amd, |sym, num, v| {
+            let n = sym.n();
+            let (nnz_a, nnz_l) = (sym.nnz_a(), sym.nnz_l());
+            let bare_req = NumericCholesky::req_of(n, nnz_a, nnz_l, false, false);
+            assert_eq!(
+                bare_req.f64s + n,
+                NumericCholesky::req(sym).f64s,
+                "n words fewer than a factor that solves"
+            );
+            let mut fb = buffer(bare_req);
+            let mut arena = Arena::new(&mut fb);
+            let mut bare = NumericCholesky::new_with(sym, false, false, &mut arena).unwrap();
+            for up_looking in [false, true] {
+                if up_looking {
+                    num.factor_by_rows(sym, v, &mut scratch(n)).unwrap();
+                    bare.factor_by_rows(sym, v, &mut scratch(n)).unwrap();
+                } else {
+                    num.factor(sym, v, &mut scratch(n)).unwrap();
+                    bare.factor(sym, v, &mut scratch(n)).unwrap();
+                }
+                // Bit for bit the same L and D (the up-looking kernel recomputes 1 / D_j).
+                assert_eq!(bare.d(), num.d());
+                assert_eq!(bare.l_values(), num.l_values());
+                let (mut x, mut w) = (vec![1.0; n], vec![0.0; n]);
+                assert_eq!(
+                    bare.solve_in_place(sym, &mut x, 1, &mut w),
+                    Err(SparseError::FactorOnly)
+                );
+                num.solve_in_place(sym, &mut x, 1, &mut w).unwrap();
+            }
+        });
+    }
 }
 
 #[test]
@@ -1213,7 +1258,7 @@ fn without_a_copy_of_a_the_residual_is_a_typed_error_and_the_bound_a_priori() {
     let mut fb2 = buffer(NumericCholesky::req(&sym));
     assert!(
         NumericCholesky::req(&sym).bytes()
-            < NumericCholesky::req_of(m.n, sym.nnz_a(), sym.nnz_l(), true).bytes()
+            < NumericCholesky::req_of(m.n, sym.nnz_a(), sym.nnz_l(), true, true).bytes()
     );
     let mut arena2 = Arena::new(&mut fb2);
     let mut num = NumericCholesky::new(&sym, &mut arena2).unwrap();

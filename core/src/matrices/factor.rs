@@ -149,6 +149,7 @@ impl<'a> Analysis<'a> {
 
     /// [`Self::factor`], keeping a copy of A when `keep_a` (the a posteriori residual of
     /// [`Factor::backward_error_bound`] needs it; without it the a priori bound is used).
+    /// `max_rhs` 0 makes a factor that never solves (its solves are errors) and keeps no 1 / D.
     pub fn factor_with<'b>(
         &self,
         max_rhs: usize,
@@ -164,11 +165,8 @@ impl<'a> Analysis<'a> {
         arena.check(Factor::req(&symbolic, max_rhs, n, keep_a))?;
         // One scratch for the solves, the rounding bounds and the factorizations (never needed
         // at the same time).
-        let numeric = if keep_a {
-            NumericCholesky::new_keeping_a(&symbolic, arena)?
-        } else {
-            NumericCholesky::new(&symbolic, arena)?
-        };
+        // max_rhs = 0: a factor that never solves (the certificate's) keeps no 1 / D.
+        let numeric = NumericCholesky::new_with(&symbolic, keep_a, max_rhs > 0, arena)?;
         let work = arena.f64s(Factor::work_len(dim, max_rhs, n, keep_a))?;
         Ok(Factor {
             symbolic,
@@ -232,7 +230,7 @@ impl<'a> Factor<'a> {
     /// `keep_a`): numeric factor and scratch.
     pub fn req(sym: &SymbolicCholesky<'_>, max_rhs: usize, n: usize, keep_a: bool) -> Req {
         let dim = sym.n();
-        NumericCholesky::req_of(dim, sym.nnz_a(), sym.nnz_l(), keep_a)
+        NumericCholesky::req_of(dim, sym.nnz_a(), sym.nnz_l(), keep_a, max_rhs > 0)
             .and(Req::f64s(Self::work_len(dim, max_rhs, n, keep_a)))
     }
 

@@ -128,11 +128,11 @@ impl Footprint {
     }
 
     /// A numeric factor of matrix `k` (0 translational, 1 rotational, 2 certificate) with solve
-    /// scratch for `max_rhs` right-hand sides.
+    /// scratch for `max_rhs` right-hand sides (0: a factor that never solves, without 1 / D).
     pub fn factor_req(&self, k: usize, max_rhs: usize) -> Req {
         let f = self.factors[k];
         let keep_a = k == CERTIFICATE && self.residual_copy;
-        NumericCholesky::req_of(f.dim, f.nnz_a, f.nnz_l, keep_a)
+        NumericCholesky::req_of(f.dim, f.nnz_a, f.nnz_l, keep_a, max_rhs > 0)
             .and(Req::f64s(Factor::work_len(f.dim, max_rhs, self.n, keep_a)))
     }
 
@@ -215,7 +215,8 @@ impl Footprint {
 
     /// Verification at rank r (and the bounds).
     pub fn verify(&self, r: usize) -> Req {
-        let factor = self.factor_req(CERTIFICATE, 1);
+        // The certificate factor only has to exist: no solves (max_rhs 0).
+        let factor = self.factor_req(CERTIFICATE, 0);
         let cert = if self.holds_certificate {
             factor
         } else {

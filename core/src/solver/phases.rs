@@ -180,7 +180,8 @@ impl<'a, 'g> Phases<'_, 'a, 'g> {
                     &here
                 }
             };
-            let mut factor = analysis.factor_with(1, n, keep_a, &mut s)?;
+            // Its success is the proof: no solves, so no 1 / D (max_rhs 0).
+            let mut factor = analysis.factor_with(0, n, keep_a, &mut s)?;
             f(&mut Certificate {
                 factor: &mut factor,
                 lambda,

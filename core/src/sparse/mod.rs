@@ -69,6 +69,9 @@ pub enum SparseError {
     SymbolicMismatch,
     /// A solve was asked of a factor whose last factorization failed or never ran.
     NotFactored,
+    /// A solve was asked of a factor made without solves (no 1 / D kept, see
+    /// [`NumericCholesky::new_with`]).
+    FactorOnly,
     /// The a posteriori residual needs the copy of A that this factor does not keep.
     NoCopyOfA,
     /// Pivot D_k <= 0 or non-finite; `column` is the original (unpermuted) index.

@@ -26,7 +26,7 @@ pub struct NumericCholesky<'a> {
     /// Values of L's strictly lower part (nnz_l), then the pivots D in factor (permuted) order (n).
     /// Before a factorization: A's entries at the same places ([`Self::fill_target`]).
     pub(super) store: &'a mut [f64],
-    /// 1 / D, for the solves.
+    /// 1 / D, for the solves; empty for a factor made without solves.
     pub(super) d_inv: &'a mut [f64],
     /// A copy of C = P A P^T's values as last factored (entry order of the symbolic's
     /// `permuted_pattern`), or empty when not kept.
@@ -38,17 +38,20 @@ pub struct NumericCholesky<'a> {
 impl<'a> NumericCholesky<'a> {
     /// Exact memory [`Self::new`] carves for this analysis.
     pub fn req(sym: &SymbolicCholesky<'_>) -> Req {
-        Self::req_of(sym.n(), sym.nnz_a(), sym.nnz_l(), false)
+        Self::req_of(sym.n(), sym.nnz_a(), sym.nnz_l(), false, true)
     }
 
-    /// [`Self::req`] from the sizes alone: order n, entries of A's upper triangle and of L, and
-    /// whether a copy of A is kept ([`Self::new_keeping_a`]).
-    pub const fn req_of(n: usize, nnz_a: usize, nnz_l: usize, keep_a: bool) -> Req {
+    /// [`Self::req`] from the sizes alone: order n, entries of A's upper triangle and of L,
+    /// whether a copy of A is kept ([`Self::new_keeping_a`]) and whether the factor solves
+    /// ([`Self::new_with`]).
+    pub const fn req_of(n: usize, nnz_a: usize, nnz_l: usize, keep_a: bool, solves: bool) -> Req {
         let copy = if keep_a { nnz_a } else { 0 };
+        let inv = if solves { n } else { 0 };
         Req::f64s(
             nnz_l
                 .saturating_add(copy)
-                .saturating_add(n.saturating_mul(2)),
+                .saturating_add(n)
+                .saturating_add(inv),
         )
     }
 
@@ -68,7 +71,7 @@ impl<'a> NumericCholesky<'a> {
     /// Carves the factor's storage from `arena` (nothing is allocated later; L's pattern is the
     /// analysis').
     pub fn new(sym: &SymbolicCholesky<'_>, arena: &mut Arena<'a>) -> Result<Self, SparseError> {
-        Self::carve(sym, false, arena)
+        Self::new_with(sym, false, true, arena)
     }
 
     /// [`Self::new`], also keeping a copy of A as factored, for [`Self::residual_row_sums`]
@@ -77,23 +80,28 @@ impl<'a> NumericCholesky<'a> {
         sym: &SymbolicCholesky<'_>,
         arena: &mut Arena<'a>,
     ) -> Result<Self, SparseError> {
-        if !sym.has_pattern() {
-            return Err(SparseError::SymbolicMismatch);
-        }
-        Self::carve(sym, true, arena)
+        Self::new_with(sym, true, true, arena)
     }
 
-    fn carve(
+    /// [`Self::new`] keeping a copy of A when `keep_a` (see [`Self::new_keeping_a`]), and 1 / D
+    /// for solves only when `solves`: a factor that only has to exist (the certificate's, whose
+    /// success is the proof) saves n words, and its solves are a [`SparseError::FactorOnly`]
+    /// error. The factorization is the same either way.
+    pub fn new_with(
         sym: &SymbolicCholesky<'_>,
         keep_a: bool,
+        solves: bool,
         arena: &mut Arena<'a>,
     ) -> Result<Self, SparseError> {
+        if keep_a && !sym.has_pattern() {
+            return Err(SparseError::SymbolicMismatch);
+        }
         let (n, nnz_a, nnz_l) = (sym.n(), sym.nnz_a(), sym.nnz_l());
-        arena.check(Self::req_of(n, nnz_a, nnz_l, keep_a))?;
+        arena.check(Self::req_of(n, nnz_a, nnz_l, keep_a, solves))?;
         let num = NumericCholesky {
             n,
             store: arena.f64s(nnz_l + n)?,
-            d_inv: arena.f64s(n)?,
+            d_inv: arena.f64s(if solves { n } else { 0 })?,
             a_copy: arena.f64s(if keep_a { nnz_a } else { 0 })?,
             factored: false,
         };
@@ -194,7 +202,9 @@ impl<'a> NumericCholesky<'a> {
                     column: sym.perm()[k] as usize,
                 });
             }
-            self.d_inv[k] = 1.0 / dk;
+            if let Some(inv) = self.d_inv.get_mut(k) {
+                *inv = 1.0 / dk;
+            }
         }
         self.factored = true;
         Ok(())
@@ -307,7 +317,7 @@ impl<'a> NumericCholesky<'a> {
     ) -> Result<f64, SparseError> {
         let y = &mut *w.y;
         let rows = sym.l_rows();
-        let l_values = &mut self.store[..rows.nnz()];
+        let (l_values, pivots) = self.store.split_at_mut(rows.nnz());
         let mut dk = y[k];
         y[k] = 0.0;
         for &j in &w.stack[top..self.n] {
@@ -323,7 +333,9 @@ impl<'a> NumericCholesky<'a> {
             for (&r, &l) in col[..end - start].iter().zip(&l_values[start..end]) {
                 y[r as usize] -= l * yj;
             }
-            let lkj = yj * self.d_inv[j];
+            // The same 1 / D_j as stored for solves, or recomputed by the same operation.
+            let inv = self.d_inv.get(j).copied().unwrap_or(1.0 / pivots[j]);
+            let lkj = yj * inv;
             dk -= yj * lkj;
             if col.get(end - start).map(|&r| r as usize) != Some(k) {
                 return Err(SparseError::Internal);

@@ -99,6 +99,9 @@ impl NumericCholesky<'_> {
         if !self.factored {
             return Err(SparseError::NotFactored);
         }
+        if self.d_inv.len() != self.n {
+            return Err(SparseError::FactorOnly);
+        }
         self.check_block(len, nrhs)
     }
 

@@ -145,7 +145,9 @@ impl NumericCholesky<'_> {
                 }
                 store[nnz_l + j] = dj;
                 let inv = 1.0 / dj;
-                self.d_inv[j] = inv;
+                if let Some(x) = self.d_inv.get_mut(j) {
+                    *x = inv;
+                }
                 for x in &mut store[pj..pj + lenj] {
                     *x *= inv;
                 }
