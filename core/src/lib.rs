@@ -30,8 +30,8 @@
 //! read_g2o(bytes, &mut line, &mut storage, &ReadOptions::default()).map_err(|x| e(&x))?;
 //! let graph = storage.finish().map_err(|x| e(&x))?;
 //!
-//! // Firmware defaults; the staircase climbs only as high as the arena holds.
-//! let opts = Options { r_max: 3, ..Options::firmware(graph.d()) };
+//! // Firmware defaults (rank d); a larger r_max climbs only as high as the arena holds.
+//! let opts = Options::firmware(graph.d());
 //! // The plan, in scratch (on a target: the same static arena, before the solve).
 //! let need = Plan::scratch_req(graph.d(), graph.n(), graph.m());
 //! let mut sf = vec![0.0; need.buffer_len()];

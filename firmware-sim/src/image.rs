@@ -17,12 +17,9 @@ pub const GRAPHS: [(&str, &[u8]); 2] = [
     ),
 ];
 
-/// The image's options: the firmware defaults with the staircase at r0 = d + 1 only.
+/// The image's options: the firmware defaults (staircase held at rank d).
 pub fn options(d: usize) -> Options {
-    Options {
-        r_max: d + 1,
-        ..Options::firmware(d)
-    }
+    Options::firmware(d)
 }
 
 /// What the image needs: arena words (planning scratch and solve, one split buffer), and the

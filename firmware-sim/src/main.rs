@@ -110,14 +110,14 @@ struct PlanArgs {
     /// An arena size in bytes: does the graph fit, and what is the largest graph that does?
     #[arg(long)]
     arena: Option<usize>,
-    /// Plan for the firmware defaults (sesync_core::solver::Options::firmware: r0 = d + 1,
+    /// Plan for the firmware defaults (sesync_core::solver::Options::firmware: r0 = r_max = d,
     /// Jacobi preconditioner) instead of the host defaults.
     #[arg(long)]
     firmware: bool,
-    /// First staircase rank (default: 5 on the host, d + 1 with --firmware).
+    /// First staircase rank (default: 5 on the host, d with --firmware).
     #[arg(long)]
     r0: Option<usize>,
-    /// Largest staircase rank (default 10).
+    /// Largest staircase rank (default: 10 on the host, d with --firmware).
     #[arg(long)]
     r_max: Option<usize>,
     /// Preconditioner: cholesky, jacobi or identity (default: cholesky on the host, jacobi with

@@ -379,18 +379,8 @@ fn readme_bytes_per_pose_table_matches_the_plan() {
             continue;
         }
         let num = |k: usize| cells[k].parse::<u64>().unwrap();
-        let d = num(2);
         let file = fixture(&format!("{}.g2o", cells[1]));
-        let r_max = (d + 1).to_string();
-        let (_, fw, _) = run(bin().args([
-            "plan",
-            "--file",
-            &file,
-            "--firmware",
-            "--r-max",
-            &r_max,
-            "--json",
-        ]));
+        let (_, fw, _) = run(bin().args(["plan", "--file", &file, "--firmware", "--json"]));
         let (_, host, _) = run(bin().args(["plan", "--file", &file, "--json"]));
         let (fw, host) = (&json(&fw)["estimate"], &json(&host)["estimate"]);
         let n = fw["poses"].as_u64().unwrap();

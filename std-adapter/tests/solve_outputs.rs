@@ -343,7 +343,7 @@ fn info_shows_the_plan_a_solve_allocates() {
         "{text}"
     );
     assert!(text.contains(&format!(
-        "workspace plan: {firmware} bytes (firmware defaults, r_max 10)"
+        "workspace plan: {firmware} bytes (firmware defaults, r_max 3)"
     )));
 }
 

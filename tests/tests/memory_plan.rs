@@ -191,3 +191,57 @@ fn a_staircase_stopped_by_memory_reports_max_rank_with_a_true_bound() {
         assert!(rep.lower_bound <= full.cost * (1.0 + 1e-9), "{rep:?}");
     }
 }
+
+/// The certificate proves optimality at any rank r >= d (the dual bound tr(Lambda) - eta d n
+/// does not depend on r), so a solve held at rank d certifies in less memory wherever its
+/// rank-d critical point is the global one: on every fixture here, with the firmware options,
+/// at the cost the rank-(d + 1) solve reaches.
+#[test]
+fn a_rank_d_solve_certifies_the_fixtures_in_less_memory() {
+    for name in [
+        "cube3d_s4.g2o",
+        "cube3d_s6.g2o",
+        "cube3d_s7.g2o",
+        "grid2d_s8.g2o",
+        "grid2d_s23.g2o",
+    ] {
+        let loaded = fixture(name);
+        let g = loaded.graph();
+        let d = g.d();
+        let at = |r: usize| {
+            let opts = Options {
+                r0: r,
+                r_max: r,
+                ..Options::firmware(d)
+            };
+            let plan = plan_graph(&g, &opts).unwrap();
+            let (rep, hw) = solve_in(&g, &opts, plan.total.buffer_len());
+            let rep = rep.unwrap();
+            assert_eq!(hw.bytes(), plan.total.bytes(), "{name} r {r}");
+            (rep, plan.total.bytes())
+        };
+        let (low, low_bytes) = at(d);
+        let (high, high_bytes) = at(d + 1);
+        assert_eq!(low.rank, d, "{name}");
+        assert_eq!(low.status, Status::GloballyOptimal, "{name}: {low:?}");
+        assert!(
+            low.certified && low.lower_bound <= low.cost,
+            "{name}: {low:?}"
+        );
+        assert!(high.certified, "{name}: {high:?}");
+        let rel = (low.cost - high.cost).abs() / high.cost;
+        assert!(
+            rel < 1e-7,
+            "{name}: {} vs {} ({rel:.1e})",
+            low.cost,
+            high.cost
+        );
+        assert!(
+            low_bytes < high_bytes,
+            "{name}: rank d {low_bytes} B, rank d + 1 {high_bytes} B"
+        );
+        println!(
+            "{name}: rank d {low_bytes} B, rank d + 1 {high_bytes} B, cost rel. diff {rel:.1e}"
+        );
+    }
+}

@@ -100,15 +100,21 @@ impl Default for Options {
 
 impl Options {
     /// Defaults for firmware, from the measurements in the README ("Linking into firmware"): the
-    /// staircase starts at r0 = d + 1 (every fixture and dataset certifies there, and each rank
-    /// less is one d n vector less in eight buffers), and the Jacobi preconditioner, which needs
-    /// no factor while optimizing (15-25% less memory on cube-shaped graphs, at 2-5 times the
-    /// Hessian products; on long trajectories far more, so hosts keep the Cholesky default).
-    /// The staircase still climbs up to r_max = 10 where the arena holds it. No copy of the
-    /// certificate matrix is kept ([`Options::residual_copy`]).
+    /// staircase held at rank d (r0 = r_max = d), and the Jacobi preconditioner, which needs no
+    /// factor while optimizing (15-25% less memory on cube-shaped graphs, at 2-5 times the
+    /// Hessian products; on long trajectories far more, so hosts keep the Cholesky default). No
+    /// copy of the certificate matrix is kept ([`Options::residual_copy`]).
+    ///
+    /// Rank d: the certificate proves optimality at any rank (its bound tr(Lambda) - eta d n does
+    /// not depend on r), and from the chordal initialization [R; 0] a rank above d adds rows that
+    /// stay exactly zero until a saddle escape, so a level at d + 1 without escape computes what
+    /// rank d does in more memory. Every fixture and dataset certifies at rank d (the same costs
+    /// bit for bit on the fixtures). Raise r_max to let the staircase escape saddles where the
+    /// arena holds the higher rank.
     pub fn firmware(d: usize) -> Options {
         Options {
-            r0: d + 1,
+            r0: d,
+            r_max: d,
             preconditioner: Preconditioner::Jacobi,
             residual_copy: false,
             hold_certificate_analysis: false,

@@ -51,14 +51,11 @@ const MAX_M: usize = 589;
 
 /// Arena words (8 bytes): the largest plan of the embedded graphs with the image's options, its
 /// planning scratch included (`firmware-sim/tests/cortex_m7.rs` checks this is exactly the plan).
-pub const ARENA_WORDS: usize = 38_010;
+pub const ARENA_WORDS: usize = 35_466;
 
-/// The options the image solves with: the firmware defaults, staircase at r0 = d + 1 only.
+/// The options the image solves with: the firmware defaults (staircase held at rank d).
 fn options(d: usize) -> Options {
-    Options {
-        r_max: d + 1,
-        ..Options::firmware(d)
-    }
+    Options::firmware(d)
 }
 
 static mut ARENA: [f64; ARENA_WORDS] = [0.0; ARENA_WORDS];
