@@ -41,7 +41,7 @@ impl Fixture {
 /// relaxation is not exact for the seeds tried (3, 6, 7: SDP solutions of rank 3-4, gaps 0.5-7%),
 /// nor the 10^3 cube's with seed 3 (gap 4.5e-5), so those fixtures use lower noise or another
 /// seed: every fixture must certify.
-pub const FIXTURES: [Fixture; 9] = [
+pub const FIXTURES: [Fixture; 10] = [
     Fixture {
         name: "cube3d_s4",
         d: 3,
@@ -125,6 +125,18 @@ pub const FIXTURES: [Fixture; 9] = [
         kappa: 16.67,
         tau: 75.0,
         seed: 8,
+    },
+    // 512 poses, the 3D graph that shows 500 poses in 512 KiB: of seeds 1-12 its plan at the
+    // firmware defaults is the smallest (486,744 B of static RAM; the seeds range to 511,840 B
+    // with the fill-in their loop closures cause), and it certifies at rank 3.
+    Fixture {
+        name: "cube3d_s8",
+        d: 3,
+        side: 8,
+        p_lc: 0.1,
+        kappa: 16.67,
+        tau: 75.0,
+        seed: 4,
     },
 ];
 

@@ -9,12 +9,13 @@ use sesync_core::{Edge, Pose};
 use sesync_std::solve::{describe_solve_error, solve_graph};
 
 /// The image's graphs (the same files its `include_bytes!` embeds).
-pub const GRAPHS: [(&str, &[u8]); 2] = [
+pub const GRAPHS: [(&str, &[u8]); 3] = [
     ("cube3d_s7", include_bytes!("../../fixtures/cube3d_s7.g2o")),
     (
         "grid2d_s23",
         include_bytes!("../../fixtures/grid2d_s23.g2o"),
     ),
+    ("cube3d_s8", include_bytes!("../../fixtures/cube3d_s8.g2o")),
 ];
 
 /// The image's options: the firmware defaults (staircase held at rank d).

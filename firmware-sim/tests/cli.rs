@@ -400,7 +400,7 @@ fn readme_bytes_per_pose_table_matches_the_plan() {
         );
         rows += 1;
     }
-    assert_eq!(rows, 6, "the README's table has a row per listed fixture");
+    assert_eq!(rows, 7, "the README's table has a row per listed fixture");
 }
 
 #[test]

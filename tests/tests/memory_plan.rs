@@ -202,6 +202,7 @@ fn a_rank_d_solve_certifies_the_fixtures_in_less_memory() {
         "cube3d_s4.g2o",
         "cube3d_s6.g2o",
         "cube3d_s7.g2o",
+        "cube3d_s8.g2o",
         "grid2d_s8.g2o",
         "grid2d_s23.g2o",
     ] {
