@@ -99,6 +99,8 @@ pub struct Counters {
     pub staircase_levels: u64,
     /// Trust-region outer iterations.
     pub rtr_iterations: u64,
+    /// Of those, the ones whose step was rejected (the radius shrank, the point stayed).
+    pub rejected_steps: u64,
     /// Hessian-vector products.
     pub hvps: u64,
     /// tCG iterations.
@@ -454,6 +456,7 @@ pub fn rtr<P: Problem>(
         let step = libm::sqrt(inner(vecs.eta, vecs.eta));
         let accepted = model_decrease > 0.0 && rho > opts.acceptance && f_new <= f;
         if !accepted {
+            ctx.counters.rejected_steps += 1;
             radius *= opts.shrink;
         } else if rho > opts.expansion && out.hit_boundary {
             radius *= opts.grow;

@@ -188,6 +188,7 @@ pub fn report_json(graph: &Graph<'_>, sol: &HostSolution, read_s: f64) -> Value 
         "solution_rank": r.solution_rank,
         "staircase_levels": r.counters.staircase_levels,
         "rtr_iterations": r.counters.rtr_iterations,
+        "rejected_steps": r.counters.rejected_steps,
         "hvps": r.counters.hvps,
         "cg_iterations": r.counters.cg_iterations,
         "eig_iterations": r.counters.eig_iterations,

@@ -85,6 +85,7 @@ fn summary_is_human_and_json_keeps_every_key() {
         "solution_rank",
         "staircase_levels",
         "rtr_iterations",
+        "rejected_steps",
         "hvps",
         "cg_iterations",
         "eig_iterations",

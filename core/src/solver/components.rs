@@ -168,6 +168,7 @@ fn combine(a: Report, b: Report) -> Report {
     let mut counters = a.counters;
     counters.staircase_levels += b.counters.staircase_levels;
     counters.rtr_iterations += b.counters.rtr_iterations;
+    counters.rejected_steps += b.counters.rejected_steps;
     counters.hvps += b.counters.hvps;
     counters.cg_iterations += b.counters.cg_iterations;
     counters.q_products += b.counters.q_products;

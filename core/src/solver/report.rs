@@ -148,6 +148,7 @@ impl Report {
         counters: Counters {
             staircase_levels: 0,
             rtr_iterations: 0,
+            rejected_steps: 0,
             hvps: 0,
             cg_iterations: 0,
             q_products: 0,
