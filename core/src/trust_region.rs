@@ -297,6 +297,8 @@ impl<P: Problem> Ctx<'_, P> {
 struct TcgOut {
     hit_boundary: bool,
     out_of_budget: bool,
+    /// The step's length in the preconditioner's norm (the radius when it hit the boundary).
+    m_norm: f64,
 }
 
 /// Steihaug-Toint truncated CG for the trust-region subproblem, preconditioned, in the tangent space.
@@ -329,6 +331,7 @@ fn tcg<P: Problem>(
             return Ok(TcgOut {
                 hit_boundary: false,
                 out_of_budget: true,
+                m_norm: libm::sqrt(e_pe),
             });
         }
         ctx.counters.cg_iterations += 1;
@@ -346,6 +349,7 @@ fn tcg<P: Problem>(
             return Ok(TcgOut {
                 hit_boundary: true,
                 out_of_budget: false,
+                m_norm: radius,
             });
         }
         e_pe = e_pe_new;
@@ -374,6 +378,7 @@ fn tcg<P: Problem>(
     Ok(TcgOut {
         hit_boundary: false,
         out_of_budget: false,
+        m_norm: libm::sqrt(e_pe),
     })
 }
 
@@ -457,7 +462,10 @@ pub fn rtr<P: Problem>(
         let accepted = model_decrease > 0.0 && rho > opts.acceptance && f_new <= f;
         if !accepted {
             ctx.counters.rejected_steps += 1;
-            radius *= opts.shrink;
+            // Shrink from the step, not the radius (as the reference's TNT does): a rejected step
+            // inside the region would otherwise be recomputed, product for product, until the
+            // radius fell below it (ten identical 78-product tCG runs on parking-garage's polish).
+            radius = opts.shrink * radius.min(out.m_norm);
         } else if rho > opts.expansion && out.hit_boundary {
             radius *= opts.grow;
         }
@@ -477,6 +485,11 @@ pub fn rtr<P: Problem>(
         } else if out.out_of_budget {
             break RtrStop::Budget;
         } else if step < opts.step_tol * 1e-6 && radius < opts.step_tol * 1e-6 {
+            break RtrStop::RadiusCollapsed;
+        } else if model_decrease < guard {
+            // The model promises less than the cost's rounding: no shorter step can be measured
+            // to decrease F either (without this, a polishing round with step_tol = 0 shrank the
+            // radius about 500 times, down to 1e-300, one product each).
             break RtrStop::RadiusCollapsed;
         }
         ctx.problem.iteration(iterations, grad_norm);
