@@ -16,7 +16,11 @@ pub use crate::problem::{Clock, NoClock, OptError, Problem, SolveEvent};
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct RtrOptions {
-    /// Initial trust-region radius.
+    /// Initial trust-region radius, as a Euclidean (tangent-space) length: each run's first radius
+    /// in the preconditioner's norm is the one at which tCG's first direction, the preconditioned
+    /// gradient, has this length. The preconditioner's norm scales with the measurements' weights
+    /// (on parking-garage a radius of 1 in it let the first step reach Euclidean length 94, with
+    /// sqrt(d n) = 71 the length of the point itself); this length does not.
     pub initial_radius: f64,
     /// Accept a step when rho exceeds this.
     pub acceptance: f64,
@@ -391,6 +395,18 @@ struct TcgVecs<'s> {
     hdelta: &'s mut [f64],
 }
 
+/// The first radius in the preconditioner's norm: the one at which tCG's first direction (the
+/// preconditioned gradient, of preconditioner norm `pg` and Euclidean norm `z_norm`) has Euclidean
+/// length `length`; `length` itself if that ratio is not a positive number.
+fn first_radius(length: f64, pg: f64, z_norm: f64) -> f64 {
+    let radius = length * (pg / z_norm);
+    if radius.is_finite() && radius > 0.0 {
+        radius
+    } else {
+        length
+    }
+}
+
 /// Run the trust region from `y` (of `shape`, updated in place) until a stopping rule fires.
 ///
 /// About 100 lines because the algorithm is: the outer loop of Absil et al.'s RTR with its seven
@@ -427,6 +443,7 @@ pub fn rtr<P: Problem>(
     gradient(y, vecs.delta, shape, grad);
     lambda_blocks(y, vecs.delta, shape, lambda);
     let mut grad_norm = libm::sqrt(inner(grad, grad));
+    // Set from the first direction before the first step (see `RtrOptions::initial_radius`).
     let mut radius = opts.initial_radius;
     let mut iterations = 0u64;
     let stop = loop {
@@ -443,6 +460,10 @@ pub fn rtr<P: Problem>(
         }
         if ctx.counters.rtr_iterations >= ctx.limits.rtr_iterations || !ctx.hvp_budget_left() {
             break RtrStop::Budget;
+        }
+        if iterations == 0 {
+            let z_norm = libm::sqrt(inner(vecs.hdelta, vecs.hdelta));
+            radius = first_radius(opts.initial_radius, pg, z_norm);
         }
         if !(radius > 1e-300) {
             break RtrStop::RadiusCollapsed;
