@@ -20,7 +20,8 @@ pub struct RtrOptions {
     /// in the preconditioner's norm is the one at which tCG's first direction, the preconditioned
     /// gradient, has this length. The preconditioner's norm scales with the measurements' weights
     /// (on parking-garage a radius of 1 in it let the first step reach Euclidean length 94, with
-    /// sqrt(d n) = 71 the length of the point itself); this length does not.
+    /// sqrt(d n) = 71 the length of the point itself); this length does not. Default 1.25 (the
+    /// commit that set it gives the measurements).
     pub initial_radius: f64,
     /// Accept a step when rho exceeds this.
     pub acceptance: f64,
@@ -51,7 +52,7 @@ pub struct RtrOptions {
 impl Default for RtrOptions {
     fn default() -> Self {
         RtrOptions {
-            initial_radius: 1.0,
+            initial_radius: 1.25,
             acceptance: 0.05,
             expansion: 0.9,
             shrink: 0.25,
