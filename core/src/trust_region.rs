@@ -16,7 +16,12 @@ pub use crate::problem::{Clock, NoClock, OptError, Problem, SolveEvent};
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct RtrOptions {
-    /// Initial trust-region radius.
+    /// Initial trust-region radius, as a Euclidean (tangent-space) length: each run's first radius
+    /// in the preconditioner's norm is the one at which tCG's first direction, the preconditioned
+    /// gradient, has this length. The preconditioner's norm scales with the measurements' weights
+    /// (on parking-garage a radius of 1 in it let the first step reach Euclidean length 94, with
+    /// sqrt(d n) = 71 the length of the point itself); this length does not. Default 1.25 (the
+    /// commit that set it gives the measurements).
     pub initial_radius: f64,
     /// Accept a step when rho exceeds this.
     pub acceptance: f64,
@@ -47,7 +52,7 @@ pub struct RtrOptions {
 impl Default for RtrOptions {
     fn default() -> Self {
         RtrOptions {
-            initial_radius: 1.0,
+            initial_radius: 1.25,
             acceptance: 0.05,
             expansion: 0.9,
             shrink: 0.25,
@@ -99,6 +104,8 @@ pub struct Counters {
     pub staircase_levels: u64,
     /// Trust-region outer iterations.
     pub rtr_iterations: u64,
+    /// Of those, the ones whose step was rejected (the radius shrank, the point stayed).
+    pub rejected_steps: u64,
     /// Hessian-vector products.
     pub hvps: u64,
     /// tCG iterations.
@@ -295,6 +302,8 @@ impl<P: Problem> Ctx<'_, P> {
 struct TcgOut {
     hit_boundary: bool,
     out_of_budget: bool,
+    /// The step's length in the preconditioner's norm (the radius when it hit the boundary).
+    m_norm: f64,
 }
 
 /// Steihaug-Toint truncated CG for the trust-region subproblem, preconditioned, in the tangent space.
@@ -327,6 +336,7 @@ fn tcg<P: Problem>(
             return Ok(TcgOut {
                 hit_boundary: false,
                 out_of_budget: true,
+                m_norm: libm::sqrt(e_pe),
             });
         }
         ctx.counters.cg_iterations += 1;
@@ -344,6 +354,7 @@ fn tcg<P: Problem>(
             return Ok(TcgOut {
                 hit_boundary: true,
                 out_of_budget: false,
+                m_norm: radius,
             });
         }
         e_pe = e_pe_new;
@@ -372,6 +383,7 @@ fn tcg<P: Problem>(
     Ok(TcgOut {
         hit_boundary: false,
         out_of_budget: false,
+        m_norm: libm::sqrt(e_pe),
     })
 }
 
@@ -382,6 +394,18 @@ struct TcgVecs<'s> {
     delta: &'s mut [f64],
     /// H delta, and z = P res from the residual's update to the next direction.
     hdelta: &'s mut [f64],
+}
+
+/// The first radius in the preconditioner's norm: the one at which tCG's first direction (the
+/// preconditioned gradient, of preconditioner norm `pg` and Euclidean norm `z_norm`) has Euclidean
+/// length `length`; `length` itself if that ratio is not a positive number.
+fn first_radius(length: f64, pg: f64, z_norm: f64) -> f64 {
+    let radius = length * (pg / z_norm);
+    if radius.is_finite() && radius > 0.0 {
+        radius
+    } else {
+        length
+    }
 }
 
 /// Run the trust region from `y` (of `shape`, updated in place) until a stopping rule fires.
@@ -420,6 +444,7 @@ pub fn rtr<P: Problem>(
     gradient(y, vecs.delta, shape, grad);
     lambda_blocks(y, vecs.delta, shape, lambda);
     let mut grad_norm = libm::sqrt(inner(grad, grad));
+    // Set from the first direction before the first step (see `RtrOptions::initial_radius`).
     let mut radius = opts.initial_radius;
     let mut iterations = 0u64;
     let stop = loop {
@@ -436,6 +461,10 @@ pub fn rtr<P: Problem>(
         }
         if ctx.counters.rtr_iterations >= ctx.limits.rtr_iterations || !ctx.hvp_budget_left() {
             break RtrStop::Budget;
+        }
+        if iterations == 0 {
+            let z_norm = libm::sqrt(inner(vecs.hdelta, vecs.hdelta));
+            radius = first_radius(opts.initial_radius, pg, z_norm);
         }
         if !(radius > 1e-300) {
             break RtrStop::RadiusCollapsed;
@@ -454,7 +483,11 @@ pub fn rtr<P: Problem>(
         let step = libm::sqrt(inner(vecs.eta, vecs.eta));
         let accepted = model_decrease > 0.0 && rho > opts.acceptance && f_new <= f;
         if !accepted {
-            radius *= opts.shrink;
+            ctx.counters.rejected_steps += 1;
+            // Shrink from the step, not the radius (as the reference's TNT does): a rejected step
+            // inside the region would otherwise be recomputed, product for product, until the
+            // radius fell below it (ten identical 78-product tCG runs on parking-garage's polish).
+            radius = opts.shrink * radius.min(out.m_norm);
         } else if rho > opts.expansion && out.hit_boundary {
             radius *= opts.grow;
         }
@@ -474,6 +507,11 @@ pub fn rtr<P: Problem>(
         } else if out.out_of_budget {
             break RtrStop::Budget;
         } else if step < opts.step_tol * 1e-6 && radius < opts.step_tol * 1e-6 {
+            break RtrStop::RadiusCollapsed;
+        } else if model_decrease < guard {
+            // The model promises less than the cost's rounding: no shorter step can be measured
+            // to decrease F either (without this, a polishing round with step_tol = 0 shrank the
+            // radius about 500 times, down to 1e-300, one product each).
             break RtrStop::RadiusCollapsed;
         }
         ctx.problem.iteration(iterations, grad_norm);
