@@ -338,19 +338,33 @@ impl Levels for Phases<'_, '_, '_> {
             };
             let res = in_scope!(s, |e| {
                 let mut eig = EigScratch::new(d, n, *eig_block, &mut e)?;
-                let res = min_eigenpair(
-                    &mut problem,
-                    lambda,
-                    d,
-                    n,
-                    eig_budget,
-                    opts.eig_tol,
-                    opts.seed ^ r as u64,
-                    counters,
-                    &mut eig,
-                )?;
-                v.copy_from_slice(eig.vector());
-                Ok(res)
+                let mut seed = opts.seed ^ r as u64;
+                let mut left = eig_budget;
+                loop {
+                    let res = min_eigenpair(
+                        &mut problem,
+                        lambda,
+                        d,
+                        n,
+                        left,
+                        opts.eig_tol,
+                        seed,
+                        counters,
+                        &mut eig,
+                    )?;
+                    left = left.saturating_sub(res.iterations);
+                    // The verification proved S + eta I indefinite, so a Ritz value too small to
+                    // escape along is a smallest eigenpair LOBPCG missed: start again elsewhere
+                    // (once), within the same budget and scratch.
+                    if usable_curvature(res.theta, opts.eta)
+                        || left == 0
+                        || seed != opts.seed ^ r as u64
+                    {
+                        v.copy_from_slice(eig.vector());
+                        break Ok(res);
+                    }
+                    seed = seed.wrapping_mul(0x5851_f42d_4c95_7f2d).wrapping_add(1);
+                }
             })?;
             if !usable_curvature(res.theta, opts.eta) {
                 return Ok(Escape::Failed {
