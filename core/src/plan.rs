@@ -122,7 +122,7 @@ impl Plan {
         let mut by_rank = [Req::EMPTY; crate::dense::MAX_SMALL + 1];
         let mut add = |fp: Footprint| {
             for (r, slot) in by_rank.iter_mut().enumerate() {
-                if (opts.r0..=opts.r_max).contains(&r) {
+                if (opts.first_rank(d)..=opts.r_max).contains(&r) {
                     *slot = slot.or(fp.total(r));
                 }
             }

@@ -14,7 +14,6 @@ use sesync_core::{Arena, Edge, Graph, Pose, Req};
 use sesync_std::gen::lattice_point;
 use sesync_std::solve::describe_solve_error;
 
-use crate::budget::R0;
 use crate::firmware::arena_bytes_for;
 
 /// Largest pose count planned synthetically (and tried by the search for the largest graph that
@@ -126,7 +125,7 @@ impl Choice {
             Options::default()
         };
         let r_max = self.r_max.unwrap_or(base.r_max);
-        let r0 = self.r0.unwrap_or(if self.firmware { base.r0 } else { R0 });
+        let r0 = self.r0.unwrap_or(base.r0);
         Options {
             r_max,
             r0: r0.min(r_max),
@@ -199,7 +198,7 @@ pub struct Estimate {
 pub fn estimate(graph: &Graph<'_>, choice: &Choice) -> Result<Estimate, String> {
     let (plan, scratch) = plan_graph(graph, choice)?;
     let opts = choice.options(graph.d());
-    let (r0, r_max) = (opts.r0, opts.r_max);
+    let (r0, r_max) = (opts.first_rank(graph.d()), opts.r_max);
     let fp = plan.footprint;
     let phases = fp
         .phases(r_max, r_max, false)

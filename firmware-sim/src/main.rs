@@ -114,7 +114,7 @@ struct PlanArgs {
     /// Jacobi preconditioner) instead of the host defaults.
     #[arg(long)]
     firmware: bool,
-    /// First staircase rank (default: 5 on the host, d with --firmware).
+    /// First staircase rank (default: d, the smallest; raised to d when below it).
     #[arg(long)]
     r0: Option<usize>,
     /// Largest staircase rank (default: 10 on the host, d with --firmware).

@@ -13,7 +13,8 @@ fn solver_events_arrive_in_order_and_change_nothing() {
     let g = loaded.graph();
     let mut events = Vec::new();
     let sol = solve_graph_observed(&g, &Options::default(), &mut |e| events.push(e)).unwrap();
-    assert_eq!(events.first(), Some(&SolveEvent::Level { rank: 5 }));
+    // The default first rank is d (3 here).
+    assert_eq!(events.first(), Some(&SolveEvent::Level { rank: 3 }));
     let iterations: Vec<_> = events
         .iter()
         .take_while(|e| !matches!(e, SolveEvent::Verification { .. }))
@@ -27,7 +28,7 @@ fn solver_events_arrive_in_order_and_change_nothing() {
     assert_eq!(ks, (1..=ks.len() as u64).collect::<Vec<_>>());
     assert!(ks.len() as u64 <= sol.report.counters.rtr_iterations && !ks.is_empty());
     assert!(iterations.iter().all(|(_, g)| g.is_finite()));
-    assert!(events.contains(&SolveEvent::Verification { rank: 5 }));
+    assert!(events.contains(&SolveEvent::Verification { rank: 3 }));
     // Observing changes nothing.
     let plain = solve_graph(&g, &Options::default()).unwrap().report;
     assert_eq!(plain.cost.to_bits(), sol.report.cost.to_bits());

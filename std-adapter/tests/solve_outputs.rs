@@ -54,7 +54,7 @@ fn summary_is_human_and_json_keeps_every_key() {
         "cost:         19.97894",
         "lower bound:  ",
         "gap:          ",
-        "rank:         5 (solution rank 2)",
+        "rank:         2 (solution rank 2)",
         "iterations:   1 staircase level, ",
         "time:         ",
         "optimize ",

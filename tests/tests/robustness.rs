@@ -116,9 +116,28 @@ fn tiny_budgets_do_not_panic() {
 fn bad_options_are_typed_errors() {
     let g = random_graph(2, 6, 3, 16.67, 75.0, 1, false);
     let graph = g.graph();
+    // A first rank below d is raised to d (the default r0 is 0): the same solve as r0 = d.
+    let low = solve_graph(
+        &graph,
+        &Options {
+            r0: 1,
+            ..Options::default()
+        },
+    )
+    .unwrap();
+    let at_d = solve_graph(
+        &graph,
+        &Options {
+            r0: 2,
+            ..Options::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(low.report.cost.to_bits(), at_d.report.cost.to_bits());
+    assert_eq!(low.report.rank, at_d.report.rank);
     for opts in [
         Options {
-            r0: 1,
+            r_max: 1,
             ..Options::default()
         },
         Options {

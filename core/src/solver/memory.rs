@@ -115,7 +115,7 @@ impl Footprint {
         Footprint {
             d,
             n,
-            r0: opts.r0,
+            r0: opts.first_rank(d),
             factors,
             kept,
             peaks,

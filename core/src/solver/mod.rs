@@ -107,7 +107,15 @@ fn solve_connected_into(
     let mut counters = Counters::default();
     let mut stair_opts = opts.staircase();
     stair_opts.r_max = p.r_top;
-    let stair = riemannian_staircase(&mut phases, n, d, opts.r0, p.y, &stair_opts, &mut counters)?;
+    let stair = riemannian_staircase(
+        &mut phases,
+        n,
+        d,
+        opts.first_rank(d),
+        p.y,
+        &stair_opts,
+        &mut counters,
+    )?;
     // Verify, round, translations (polished while the bound is loose and budget remains).
     let mut shape = Shape { r: stair.r, d, n };
     let verified = stair.end == StairEnd::Verified;

@@ -16,11 +16,15 @@ pub enum Initialization {
     Random(u64),
 }
 
-/// Solver options; defaults follow the reference implementation.
+/// Solver options; defaults follow the reference implementation, except the first rank (d, not 5:
+/// see `r0`).
 #[derive(Clone, Copy, Debug)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Options {
-    /// First staircase rank (>= d).
+    /// First staircase rank, raised to d when below it ([`Options::first_rank`]). Default 0: rank
+    /// d. From the chordal initialization [R; 0] a higher first rank only adds rows that stay
+    /// exactly zero until a saddle escape (the same iterates, bit for bit, in more memory and
+    /// work); a random start may want a higher one.
     pub r0: usize,
     /// Last staircase rank (<= [`crate::dense::MAX_SMALL`]).
     pub r_max: usize,
@@ -76,7 +80,7 @@ pub struct Options {
 impl Default for Options {
     fn default() -> Self {
         Options {
-            r0: 5,
+            r0: 0,
             r_max: 10,
             init: Initialization::Chordal,
             preconditioner: Preconditioner::RegularizedCholesky,
@@ -133,13 +137,15 @@ impl Options {
         (self.gap_tol * libm::fabs(cost)).max(self.gap_abs_tol)
     }
 
+    /// The staircase's first rank for dimension d: r0, or d when r0 is below it.
+    pub fn first_rank(&self, d: usize) -> usize {
+        self.r0.max(d)
+    }
+
     /// Check ranges (r0, r_max, eta, tolerances) for dimension d.
     pub fn validate(&self, d: usize) -> Result<(), SolveError> {
-        if self.r0 < d {
-            return Err(SolveError::BadOptions("r0 must be at least d"));
-        }
-        if self.r_max < self.r0 || self.r_max > crate::dense::MAX_SMALL {
-            return Err(SolveError::BadOptions("r_max must be in [r0, 16]"));
+        if self.r_max < self.first_rank(d) || self.r_max > crate::dense::MAX_SMALL {
+            return Err(SolveError::BadOptions("r_max must be in [max(r0, d), 16]"));
         }
         if !(self.eta >= 0.0 && self.eta.is_finite()) {
             return Err(SolveError::BadOptions("eta must be finite and >= 0"));

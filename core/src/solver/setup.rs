@@ -111,7 +111,7 @@ impl<'a, 'g> Persistent<'a, 'g> {
         // The limit covers the whole arena: what was in use before this solve counts too.
         let limit = opts.memory_limit.saturating_sub(in_use_before.bytes());
         let Some(r_top) = fp.fit(opts.r_max, avail, limit) else {
-            return Err(out_of_memory(fp.total(opts.r0), avail));
+            return Err(out_of_memory(fp.total(opts.first_rank(d)), avail));
         };
         Ok(Persistent {
             d,
@@ -159,7 +159,11 @@ impl<'a, 'g> Persistent<'a, 'g> {
                 shift,
             })
         })?;
-        let shape0 = Shape { r: opts.r0, d, n };
+        let shape0 = Shape {
+            r: opts.first_rank(d),
+            d,
+            n,
+        };
         let y0 = &mut self.y[..shape0.len()];
         let rot = &self.rot;
         in_scope!(arena, |s| {
@@ -177,7 +181,7 @@ impl<'a, 'g> Persistent<'a, 'g> {
                     let r = s.f64s(n * d * d)?;
                     chordal_initialization(d, n, edges, &mut f, r)?;
                     // Y0 = [R; 0]: R is d x dn column-major, i.e. shape (d, d, n).
-                    lift(r, Shape { r: d, d, n }, opts.r0, y0);
+                    lift(r, Shape { r: d, d, n }, shape0.r, y0);
                 }
                 Initialization::Random(seed) => {
                     let mut rng = Rng::new(seed);

@@ -55,8 +55,8 @@ struct SolverArgs {
     /// Skip lines with unknown tags instead of failing.
     #[arg(long)]
     skip_unknown: bool,
-    /// First staircase rank.
-    #[arg(long, default_value_t = 5)]
+    /// First staircase rank (0, the default: d; raised to d when below it).
+    #[arg(long, default_value_t = 0)]
     r0: usize,
     /// Largest staircase rank.
     #[arg(long, default_value_t = 10)]
