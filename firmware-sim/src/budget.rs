@@ -34,7 +34,8 @@ use serde::Deserialize;
 
 use crate::stack::MIN_STACK;
 
-/// The staircase's first rank (the solver's default), lowered to `r_max` when that is smaller.
+/// The budgets' first staircase rank: the reference's 5 (the solver's own default is d, with the same
+/// results from the chordal start), lowered to `r_max` when that is smaller.
 pub const R0: usize = 5;
 
 /// Status names a golden may name (as printed in the report).
