@@ -111,7 +111,7 @@ fn check(report: &Report, opts: &Options, graph: &Graph<'_>, poses: &[Pose]) {
     }
     let d = graph.d();
     for p in &poses[..graph.n()] {
-        assert!(p.q.iter().all(|x| x.is_finite()), "{p:?}");
+        assert!(p.rotation(d)[..d * d].iter().all(|x| x.is_finite()), "{p:?}");
     }
 }
 
