@@ -113,7 +113,7 @@ fn the_plan_is_the_maximum_over_phases_not_their_sum() {
     assert_eq!(plan.bookkeeping.and(peak.1).bytes(), plan.total.bytes());
     assert!(Phase::ALL.contains(&plan.peak_phase));
     // Every buffer is sized for the rank in use: a plan up to r0 is smaller than one up to r_max.
-    let low = plan.by_rank[opts.r0];
+    let low = plan.by_rank[opts.first_rank(g.d())];
     assert!(
         low.bytes() < plan.total.bytes(),
         "{low:?} vs {:?}",

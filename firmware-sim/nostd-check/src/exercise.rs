@@ -164,10 +164,10 @@ pub fn run() -> Result<Report, Failure> {
 
     // The whole SE-Sync pipeline on this graph: plan, solve both components, certify. The data
     // are exact (a closed square of quarter turns), so the estimate must be proven optimal.
-    // Staircase at r0 only: every component then ends at the plan's rank, and the high-water
-    // mark is the plan exactly.
+    // Staircase at its first rank only (d): every component then ends at the plan's rank, and
+    // the high-water mark is the plan exactly.
     let opts = Options {
-        r_max: Options::default().r0,
+        r_max: Options::default().first_rank(graph.d()),
         ..Options::default()
     };
     let mut edge_scratch = [Edge::ZERO; M];

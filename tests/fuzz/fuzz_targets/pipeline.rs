@@ -141,7 +141,7 @@ fuzz_target!(|input: Input| {
         eig_iterations: 1 + input.eig_iterations as u64 * 4,
         ..WorkLimits::UNLIMITED
     };
-    opts.r_max = (opts.r0 + input.r_max_extra as usize % 4).min(opts.r_max);
+    opts.r_max = (opts.first_rank(d) + input.r_max_extra as usize % 4).min(opts.r_max);
     if let Some(seed) = input.random_init {
         opts.init = sesync_core::solver::Initialization::Random(seed as u64);
     }
