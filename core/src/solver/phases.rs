@@ -338,33 +338,22 @@ impl Levels for Phases<'_, '_, '_> {
             };
             let res = in_scope!(s, |e| {
                 let mut eig = EigScratch::new(d, n, *eig_block, &mut e)?;
-                let mut seed = opts.seed ^ r as u64;
-                let mut left = eig_budget;
-                loop {
-                    let res = min_eigenpair(
-                        &mut problem,
-                        lambda,
-                        d,
-                        n,
-                        left,
-                        opts.eig_tol,
-                        seed,
-                        counters,
-                        &mut eig,
-                    )?;
-                    left = left.saturating_sub(res.iterations);
-                    // The verification proved S + eta I indefinite, so a Ritz value too small to
-                    // escape along is a smallest eigenpair LOBPCG missed: start again elsewhere
-                    // (once), within the same budget and scratch.
-                    if usable_curvature(res.theta, opts.eta)
-                        || left == 0
-                        || seed != opts.seed ^ r as u64
-                    {
-                        v.copy_from_slice(eig.vector());
-                        break Ok(res);
-                    }
-                    seed = seed.wrapping_mul(0x5851_f42d_4c95_7f2d).wrapping_add(1);
+                // The verification proved S + eta I indefinite, so a Ritz value too small to escape
+                // along is a smallest eigenpair LOBPCG missed: start once more from another block,
+                // within the same budget and scratch.
+                let mut run = |budget: u64, seed: u64, counters: &mut Counters| {
+                    let (tol, e) = (opts.eig_tol, &mut eig);
+                    min_eigenpair(&mut problem, lambda, d, n, budget, tol, seed, counters, e)
+                };
+                let seed = opts.seed ^ r as u64;
+                let mut res = run(eig_budget, seed, counters)?;
+                let left = eig_budget.saturating_sub(res.iterations);
+                if !usable_curvature(res.theta, opts.eta) && left > 0 {
+                    let other = seed.wrapping_mul(0x5851_f42d_4c95_7f2d).wrapping_add(1);
+                    res = run(left, other, counters)?;
                 }
+                v.copy_from_slice(eig.vector());
+                Ok(res)
             })?;
             if !usable_curvature(res.theta, opts.eta) {
                 return Ok(Escape::Failed {
