@@ -8,7 +8,7 @@
 //! [`MAX_EIG_BLOCK`] = 5 from `Options::eig_block_size`, default 1) finds the direction of negative
 //! curvature that the staircase uses to escape the saddle.
 
-use crate::matrices::{fill_certificate, fill_certificate_eps, Factor, RowFloors};
+use crate::matrices::{fill_certificate, fill_certificate_eps, CertificateData, Factor, RowFloors};
 use crate::sparse::SparseError;
 use crate::stiefel::{inner, sub_block_products, Rng, Shape};
 use crate::trust_region::{Counters, OptError, Problem};
@@ -39,22 +39,18 @@ pub enum ShiftTest {
 /// Try one shift: fill the explicit certificate with Lambda and eta, factor, report. The rounding
 /// floor costs about one more factorization; `floor` = Some((a bound on ||L_r^-1 V_r||_2, the
 /// floor that would be small enough)) asks for it (see [`rounding_floor`]), `None` reports 0.
-#[allow(clippy::too_many_arguments)]
 pub fn test_shift(
     factor: &mut Factor<'_>,
-    d: usize,
-    n: usize,
-    edges: &[crate::graph::Edge],
-    lambda: &[f64],
+    data: &CertificateData<'_>,
     eta: f64,
     floor: Option<(f64, f64)>,
 ) -> Result<ShiftTest, SparseError> {
     let (sym, values) = factor.fill_target();
-    fill_certificate(&sym, d, n, edges, lambda, eta, values);
+    fill_certificate(&sym, data, eta, values);
     match factor.factor() {
         Ok(()) => {
             let (floor, floor_schur, rows) = match floor {
-                Some((a, enough)) => rounding_floor(factor, d, n, edges, lambda, eta, a, enough),
+                Some((a, enough)) => rounding_floor(factor, data, eta, a, enough),
                 None => (0.0, 0.0, RowFloors::default()),
             };
             Ok(ShiftTest::Proven {
@@ -85,19 +81,15 @@ pub fn test_shift(
 ///   -(max_t rho_i a^2) ||x||^2 - sum_R rho_i x_i^2: the dual bound holds with eta +
 ///   floor_schur, floor_schur = max_t rho_i a^2 + sum_R rho_i / (d n) (no cross term: the row
 ///   sums already hold it).
-#[allow(clippy::too_many_arguments)]
 pub fn rounding_floor(
     factor: &mut Factor<'_>,
-    d: usize,
-    n: usize,
-    edges: &[crate::graph::Edge],
-    lambda: &[f64],
+    data: &CertificateData<'_>,
     eta: f64,
     amplification: f64,
     enough: f64,
 ) -> (f64, f64, RowFloors) {
-    let dn = (d * n) as f64;
-    let rows = factor.row_floors(d, n, edges, lambda, eta, 0.0, enough);
+    let dn = (data.d * data.n) as f64;
+    let rows = factor.row_floors(data, eta, 0.0, enough);
     let a = amplification;
     let floor = (rows.rot_sum + rows.trans_sum) / dn;
     let schur = rows.rot_sum / dn + rows.trans_max * a * a;
@@ -126,13 +118,9 @@ pub fn rounding_floor(
 /// translational error is carried by the factorization itself: it succeeds only when eta covers
 /// eps ||L_r^-1 V_r x||^2 in the directions x where S is small, not the worst case over all x.
 /// `enough` as in [`Factor::row_floors`] (0 forces the a posteriori residual when possible).
-#[allow(clippy::too_many_arguments)]
 pub fn rigorous_shift_test(
     factor: &mut Factor<'_>,
-    d: usize,
-    n: usize,
-    edges: &[crate::graph::Edge],
-    lambda: &[f64],
+    data: &CertificateData<'_>,
     eta: f64,
     eps: f64,
     enough: f64,
@@ -141,10 +129,10 @@ pub fn rigorous_shift_test(
         return Ok(None);
     }
     let (sym, values) = factor.fill_target();
-    fill_certificate_eps(&sym, d, n, edges, lambda, eta, eps, values);
+    fill_certificate_eps(&sym, data, eta, eps, values);
     match factor.factor() {
         Ok(()) => {
-            let rows = factor.row_floors(d, n, edges, lambda, eta, eps, enough);
+            let rows = factor.row_floors(data, eta, eps, enough);
             Ok((rows.trans_max <= eps && rows.rot_sum.is_finite()).then_some(rows))
         }
         Err(SparseError::NotPositiveDefinite { .. }) => Ok(None),

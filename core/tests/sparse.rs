@@ -2,6 +2,7 @@
 
 use nalgebra::DMatrix;
 use sesync_core::error::Buffer;
+use sesync_core::matrices::CertificateData;
 use sesync_core::sparse::{
     amd, etree, permute_rows, solve_req, unpermute_rows, CscRef, Kept, NumericCholesky, Ordering,
     SparseError, SymbolicCholesky, SymbolicSlots, NONE,
@@ -1368,7 +1369,17 @@ fn fill_and_factor(
     let perm = f.symbolic.perm();
     let dim = perm.len();
     let (pos, values) = f.fill_target();
-    sesync_core::matrices::fill_certificate(&pos, d, n, edges, lambda, eta, values);
+    sesync_core::matrices::fill_certificate(
+        &pos,
+        &CertificateData {
+            d,
+            n,
+            edges,
+            lambda,
+        },
+        eta,
+        values,
+    );
     let dense = DMatrix::from_fn(dim, dim, |r, c| {
         pos.position(perm[r] as usize, perm[c] as usize)
             .map_or(0.0, |k| values[k])
@@ -1442,22 +1453,56 @@ fn nan_row_bounds_make_the_floor_infinite() {
     let mut f = certificate_factor((d, n), &edges, &mut arena);
     let lambda = vec![0.0; n * d * d];
     fill_and_factor(&mut f, (d, n), &edges, &lambda, 0.1);
-    let finite = f.assembly_error_bound(d, n, &edges, &lambda, 0.1);
+    let finite = f.assembly_error_bound(
+        &CertificateData {
+            d,
+            n,
+            edges: &edges,
+            lambda: &lambda,
+        },
+        0.1,
+    );
     assert!(finite.iter().all(|b| b.is_finite() && *b > 0.0));
     // A NaN in one rotation block of Lambda: the rotation rows' bound.
     let mut bad = lambda.clone();
     bad[3 * d * d] = f64::NAN;
-    let asm = f.assembly_error_bound(d, n, &edges, &bad, 0.1);
+    let asm = f.assembly_error_bound(
+        &CertificateData {
+            d,
+            n,
+            edges: &edges,
+            lambda: &bad,
+        },
+        0.1,
+    );
     assert_eq!(asm[1], f64::INFINITY, "rotation rows: {asm:?}");
     // A NaN translational weight: the translation rows' bound.
     let mut nan_edges = edges.clone();
     nan_edges[2].tau = f64::NAN;
-    let asm = f.assembly_error_bound(d, n, &nan_edges, &lambda, 0.1);
+    let asm = f.assembly_error_bound(
+        &CertificateData {
+            d,
+            n,
+            edges: &nan_edges,
+            lambda: &lambda,
+        },
+        0.1,
+    );
     assert_eq!(asm[0], f64::INFINITY, "translation rows: {asm:?}");
     // Through the certificate's floor: both the explicit floor and the Schur one are infinite.
     fill_and_factor(&mut f, (d, n), &edges, &lambda, 0.1);
-    let (floor, schur, _) =
-        sesync_core::certificate::rounding_floor(&mut f, d, n, &edges, &bad, 0.1, 1.0, 0.0);
+    let (floor, schur, _) = sesync_core::certificate::rounding_floor(
+        &mut f,
+        &CertificateData {
+            d,
+            n,
+            edges: &edges,
+            lambda: &bad,
+        },
+        0.1,
+        1.0,
+        0.0,
+    );
     assert_eq!((floor, schur), (f64::INFINITY, f64::INFINITY));
 }
 
@@ -1499,7 +1544,17 @@ fn assembly_error_bound_covers_the_exact_assembly_error() {
         // The floating-point matrix as assembled (original order).
         let fp = {
             let (pos, values) = f.fill_target();
-            sesync_core::matrices::fill_certificate(&pos, d, n, &edges, &lambda, eta, values);
+            sesync_core::matrices::fill_certificate(
+                &pos,
+                &CertificateData {
+                    d,
+                    n,
+                    edges: &edges,
+                    lambda: &lambda,
+                },
+                eta,
+                values,
+            );
             DMatrix::from_fn(dim, dim, |r, c| {
                 pos.position(r, c).map_or(0.0, |k| values[k])
             })
@@ -1564,7 +1619,15 @@ fn assembly_error_bound_covers_the_exact_assembly_error() {
             rows[n..].iter().cloned().fold(0.0, f64::max),
         ];
         assert!(want[1] > 0.0, "d {d} n {n}: the assembly rounds");
-        let bound = f.assembly_error_bound(d, n, &edges, &lambda, eta);
+        let bound = f.assembly_error_bound(
+            &CertificateData {
+                d,
+                n,
+                edges: &edges,
+                lambda: &lambda,
+            },
+            eta,
+        );
         for b in 0..2 {
             assert!(
                 bound[b] >= want[b],
@@ -1579,7 +1642,17 @@ fn assembly_error_bound_covers_the_exact_assembly_error() {
         let mut post = vec![0.0f64; dim];
         let (pos, values) = f.fill_target();
         sesync_core::matrices::fill_certificate_with_errors(
-            &pos, d, n, &edges, &lambda, eta, 0.0, values, &mut post,
+            &pos,
+            &CertificateData {
+                d,
+                n,
+                edges: &edges,
+                lambda: &lambda,
+            },
+            eta,
+            0.0,
+            values,
+            &mut post,
         );
         for r in 0..dim {
             for c in 0..dim {

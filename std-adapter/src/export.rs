@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 use sesync_core::chordal::chordal_initialization;
 use sesync_core::matrices::{
     build_pattern, fill_certificate, fill_rotational, reduced_incidence, reduced_incidence_req,
-    DataMatrices, Factor, Kind,
+    CertificateData, DataMatrices, Factor, Kind,
 };
 use sesync_core::plan::Plan;
 use sesync_core::sparse::CscRef;
@@ -194,7 +194,17 @@ pub fn export_matrices(
     lambda_blocks(&y, &yq, shape, &mut lambda);
     let cp = build_pattern(Kind::Certificate, d, n, edges, &mut arena).map_err(|e| fail(&e))?;
     let mut cv = vec![0.0; cp.nnz()];
-    fill_certificate(&cp, d, n, edges, &lambda, 0.0, &mut cv);
+    fill_certificate(
+        &cp,
+        &CertificateData {
+            d,
+            n,
+            edges,
+            lambda: &lambda,
+        },
+        0.0,
+        &mut cv,
+    );
     save(
         "certificate.mtx",
         &upper_to_symmetric(&cp.with_values(&cv)),

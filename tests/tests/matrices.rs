@@ -6,8 +6,8 @@
 use nalgebra::{DMatrix, DVector};
 use sesync_core::chordal::chordal_initialization;
 use sesync_core::matrices::{
-    fill_certificate, fill_rotational, fill_translational, objective, DataMatrices, Factor, Kind,
-    PIN,
+    fill_certificate, fill_rotational, fill_translational, objective, CertificateData,
+    DataMatrices, Factor, Kind, PIN,
 };
 use sesync_core::sparse::LPositions;
 use sesync_core::stiefel::{project_tangent, Shape};
@@ -173,7 +173,17 @@ fn sparse_matrices_match_dense_definitions() {
             })
             .collect();
         let (sym, vals) = c.fill_target();
-        fill_certificate(&sym, d, n, e, &lambda, 0.5, vals);
+        fill_certificate(
+            &sym,
+            &CertificateData {
+                d,
+                n,
+                edges: e,
+                lambda: &lambda,
+            },
+            0.5,
+            vals,
+        );
         let mut mm = dense::m_matrix(d, n, e);
         for k in 0..n + d * n {
             mm[(PIN, k)] = 0.0;

@@ -4,6 +4,7 @@
 //! of a norm bound (`certificate::rigorous_shift_test`). On graphs of small extent it proves the
 //! same gap as the (non-rigorous) `lower_bound`; the norm bound alone stays far looser.
 
+use sesync_core::matrices::CertificateData;
 use sesync_core::solver::{Options, Status};
 use sesync_std::solve::solve_graph;
 use sesync_std::ReadOptions;
@@ -116,13 +117,35 @@ fn the_rigorous_test_carries_the_schur_amplification() {
     // The smallest shift 2^k 1e-10 the plain test proves, and its a posteriori floors.
     let mut eta = 1e-10;
     while !matches!(
-        test_shift(&mut f, d, n, edges, &lambda, eta, None).unwrap(),
+        test_shift(
+            &mut f,
+            &CertificateData {
+                d,
+                n,
+                edges,
+                lambda: &lambda
+            },
+            eta,
+            None
+        )
+        .unwrap(),
         ShiftTest::Proven { .. }
     ) {
         eta *= 2.0;
         assert!(eta < 1e-3, "no shift proven");
     }
-    let (_, _, base) = rounding_floor(&mut f, d, n, edges, &lambda, eta, 1.0, 0.0);
+    let (_, _, base) = rounding_floor(
+        &mut f,
+        &CertificateData {
+            d,
+            n,
+            edges,
+            lambda: &lambda,
+        },
+        eta,
+        1.0,
+        0.0,
+    );
     assert!(base.a_posteriori);
     let eps = 2.0 * base.trans_max;
     let mut proven = 0;
@@ -132,12 +155,34 @@ fn the_rigorous_test_carries_the_schur_amplification() {
         let mut asm = vec![0.0; dim];
         let values = {
             let (pos, values) = f.fill_target();
-            fill_certificate_with_errors(&pos, d, n, edges, &lambda, eta_k, 0.0, values, &mut asm);
+            fill_certificate_with_errors(
+                &pos,
+                &CertificateData {
+                    d,
+                    n,
+                    edges,
+                    lambda: &lambda,
+                },
+                eta_k,
+                0.0,
+                values,
+                &mut asm,
+            );
             values.to_vec()
         };
-        let Some(rows) =
-            rigorous_shift_test(&mut f, d, n, edges, &lambda, eta_k, eps, 0.0).unwrap()
-        else {
+        let Some(rows) = rigorous_shift_test(
+            &mut f,
+            &CertificateData {
+                d,
+                n,
+                edges,
+                lambda: &lambda,
+            },
+            eta_k,
+            eps,
+            0.0,
+        )
+        .unwrap() else {
             continue;
         };
         proven += 1;

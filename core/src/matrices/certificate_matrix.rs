@@ -6,52 +6,50 @@ use super::pattern::{add, add_prod, add_prod3, Out, Positions};
 use super::PIN;
 use crate::graph::Edge;
 
+/// What the certificate matrix is assembled from: the graph (d, n, its edges) and the Lambda blocks
+/// (n d^2) of the point being verified.
+#[derive(Clone, Copy, Debug)]
+pub struct CertificateData<'a> {
+    pub d: usize,
+    pub n: usize,
+    pub edges: &'a [Edge],
+    pub lambda: &'a [f64],
+}
+
 /// Values of the explicit certificate matrix: M (17b) with the translation of PIN pinned, minus
 /// Lambda on the rotation block, plus `eta` on the rotation diagonal only (notes-certificate.md).
-#[allow(clippy::too_many_arguments)]
 pub fn fill_certificate<P: Positions>(
     p: &P,
-    d: usize,
-    n: usize,
-    edges: &[Edge],
-    lambda: &[f64],
+    data: &CertificateData<'_>,
     eta: f64,
     values: &mut [f64],
 ) {
-    assemble_certificate(p, d, n, edges, lambda, eta, 0.0, values, false, None);
+    assemble_certificate(p, data, eta, 0.0, values, false, None);
 }
 
 /// [`fill_certificate`] with `eps` subtracted from every translation diagonal entry (the pinned
 /// one included, which stays decoupled): the matrix whose factorization proves the rigorous
 /// bound ([`crate::certificate::rigorous_shift_test`]).
-#[allow(clippy::too_many_arguments)]
 pub fn fill_certificate_eps<P: Positions>(
     p: &P,
-    d: usize,
-    n: usize,
-    edges: &[Edge],
-    lambda: &[f64],
+    data: &CertificateData<'_>,
     eta: f64,
     eps: f64,
     values: &mut [f64],
 ) {
-    assemble_certificate(p, d, n, edges, lambda, eta, eps, values, false, None);
+    assemble_certificate(p, data, eta, eps, values, false, None);
 }
 
 /// The certificate matrix's entries as sums of the absolute values of their terms: entry-wise,
 /// the floating-point assembly of [`fill_certificate`] errs by at most gamma_t times this, with t
 /// the number of terms of the entry.
-#[allow(clippy::too_many_arguments)]
 pub fn fill_certificate_abs_terms<P: Positions>(
     p: &P,
-    d: usize,
-    n: usize,
-    edges: &[Edge],
-    lambda: &[f64],
+    data: &CertificateData<'_>,
     eta: f64,
     values: &mut [f64],
 ) {
-    assemble_certificate(p, d, n, edges, lambda, eta, 0.0, values, true, None);
+    assemble_certificate(p, data, eta, 0.0, values, true, None);
 }
 
 /// [`fill_certificate_eps`] (bit for bit the same values), and in `rows` (original order, n + d n
@@ -59,34 +57,32 @@ pub fn fill_certificate_abs_terms<P: Positions>(
 /// addition's error by TwoSum and every product's by fma, against the exact matrix of the data
 /// (the edges' f64 measurements, Lambda, eta and eps as given). A posteriori, so usually far below
 /// the a priori gamma_t bound of [`fill_certificate_abs_terms`], which it never exceeds.
-#[allow(clippy::too_many_arguments)]
 pub fn fill_certificate_with_errors<P: Positions>(
     p: &P,
-    d: usize,
-    n: usize,
-    edges: &[Edge],
-    lambda: &[f64],
+    data: &CertificateData<'_>,
     eta: f64,
     eps: f64,
     values: &mut [f64],
     rows: &mut [f64],
 ) {
-    assemble_certificate(p, d, n, edges, lambda, eta, eps, values, false, Some(rows));
+    assemble_certificate(p, data, eta, eps, values, false, Some(rows));
 }
 
-#[allow(clippy::too_many_arguments)]
 fn assemble_certificate<P: Positions>(
     p: &P,
-    d: usize,
-    n: usize,
-    edges: &[Edge],
-    lambda: &[f64],
+    data: &CertificateData<'_>,
     eta: f64,
     eps: f64,
     values: &mut [f64],
     abs: bool,
     errors: Option<&mut [f64]>,
 ) {
+    let CertificateData {
+        d,
+        n,
+        edges,
+        lambda,
+    } = *data;
     values.fill(0.0);
     let values = &mut Out {
         values,

@@ -1,7 +1,9 @@
 //! The factor wrapper: one symbolic analysis and its numeric LDL^T for a fixed pattern, with solve
 //! scratch and the backward-error bounds the certificate's rounding floor is built from.
 
-use super::certificate_matrix::{fill_certificate_abs_terms, fill_certificate_with_errors};
+use super::certificate_matrix::{
+    fill_certificate_abs_terms, fill_certificate_with_errors, CertificateData,
+};
 use super::floors::{add_bound, sum_finite};
 pub use super::floors::{worse, RowFloors};
 use super::pattern::{build_pattern, kind_dim, Kind};
@@ -399,17 +401,14 @@ impl<'a> Factor<'a> {
     /// than `enough` times d n; the assembly error is always a posteriori (exact up to the sums of
     /// its absolute values, relatively below 1e-8 for rows of fewer than 1e7 terms). `eps` is the
     /// translation diagonal's shift the matrix was filled with ([`fill_certificate_eps`]).
-    #[allow(clippy::too_many_arguments)]
     pub fn row_floors(
         &mut self,
-        d: usize,
-        n: usize,
-        edges: &[Edge],
-        lambda: &[f64],
+        data: &CertificateData<'_>,
         eta: f64,
         eps: f64,
         enough: f64,
     ) -> RowFloors {
+        let (d, n) = (data.d, data.n);
         let dim = self.symbolic.n();
         let dn = (d * n) as f64;
         let b1_max = self.a_priori_rows();
@@ -425,7 +424,7 @@ impl<'a> Factor<'a> {
         asm.fill(0.0);
         {
             let (pos, values) = self.numeric.fill_target(&sym);
-            fill_certificate_with_errors(&pos, d, n, edges, lambda, eta, eps, values, asm);
+            fill_certificate_with_errors(&pos, data, eta, eps, values, asm);
         }
         let perm = sym.perm();
         let mut out = RowFloors {
@@ -467,15 +466,8 @@ impl<'a> Factor<'a> {
     /// min(deg_i, deg_j) + 1. The terms are summed in the factor's storage, so this ends the
     /// factorization (the next one refills it). Per block of rows: `[translation rows, rotation
     /// rows]`.
-    #[allow(clippy::too_many_arguments)]
-    pub fn assembly_error_bound(
-        &mut self,
-        d: usize,
-        n: usize,
-        edges: &[Edge],
-        lambda: &[f64],
-        eta: f64,
-    ) -> [f64; 2] {
+    pub fn assembly_error_bound(&mut self, data: &CertificateData<'_>, eta: f64) -> [f64; 2] {
+        let CertificateData { d, n, edges, .. } = *data;
         let dim = self.symbolic.n();
         let (deg, rs) = self.work.split_at_mut(n);
         deg.fill(0.0);
@@ -486,7 +478,7 @@ impl<'a> Factor<'a> {
         let sym = self.symbolic;
         {
             let (pos, values) = self.numeric.fill_target(&sym);
-            fill_certificate_abs_terms(&pos, d, n, edges, lambda, eta, values);
+            fill_certificate_abs_terms(&pos, data, eta, values);
         }
         // Absolute row sums of the symmetric matrix over L's pattern (which holds A's; its other
         // slots are 0) and the diagonal, in factor order (original row = perm[row]).

@@ -19,7 +19,7 @@ mod pattern;
 
 pub use certificate_matrix::{
     fill_certificate, fill_certificate_abs_terms, fill_certificate_eps,
-    fill_certificate_with_errors,
+    fill_certificate_with_errors, CertificateData,
 };
 pub use data::{objective, DataMatrices};
 pub use factor::{worse, Analysis, Factor, FactorSizes, RowFloors};

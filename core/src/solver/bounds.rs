@@ -3,13 +3,13 @@
 
 use super::{Options, SolveError};
 use crate::certificate::{rigorous_shift_test, rounding_floor, test_shift, ShiftTest};
-use crate::graph::Edge;
-use crate::matrices::{Factor, RowFloors};
+use crate::matrices::{CertificateData, Factor, RowFloors};
 
 /// The certificate factor of a bound phase and the Lambda blocks it is assembled with.
 pub(super) struct Certificate<'s, 'f> {
     pub factor: &'s mut Factor<'f>,
-    pub lambda: &'s [f64],
+    /// The graph and Lambda the matrix is assembled from.
+    pub data: CertificateData<'s>,
 }
 
 /// A proven bound and the shift behind it.
@@ -72,10 +72,7 @@ pub(super) fn enough_floor(allowed: f64, sdp_value: f64, cost: f64, dn: f64, eta
 }
 
 /// Shift tests on the certificate factor, remembering which shift the factor now holds.
-struct ShiftSearch<'e, 't> {
-    d: usize,
-    n: usize,
-    edges: &'e [Edge],
+struct ShiftSearch<'t> {
     /// Numeric factorizations done (the solve's counter).
     tests: &'t mut u64,
     /// The shift of the factorization now held by the certificate factor, if it succeeded.
@@ -84,13 +81,11 @@ struct ShiftSearch<'e, 't> {
     target_failed: bool,
 }
 
-impl ShiftSearch<'_, '_> {
+impl ShiftSearch<'_> {
     /// Whether lambda_min(S) >= -eta is proven (one numeric factorization).
     fn test(&mut self, eta: f64, cert: &mut Certificate<'_, '_>) -> Result<bool, SolveError> {
         *self.tests += 1;
-        let (d, n, edges) = (self.d, self.n, self.edges);
-        let r = test_shift(cert.factor, d, n, edges, cert.lambda, eta, None)
-            .map_err(SolveError::Sparse)?;
+        let r = test_shift(cert.factor, &cert.data, eta, None).map_err(SolveError::Sparse)?;
         let ok = matches!(r, ShiftTest::Proven { .. });
         self.last = ok.then_some(eta);
         Ok(ok)
@@ -170,9 +165,6 @@ impl ShiftSearch<'_, '_> {
 #[allow(clippy::too_many_arguments)]
 pub(super) fn best_bound(
     cert: &mut Certificate<'_, '_>,
-    edges: &[Edge],
-    d: usize,
-    n: usize,
     sdp_value: f64,
     cost: f64,
     opts: &Options,
@@ -184,13 +176,11 @@ pub(super) fn best_bound(
     factorizations: &mut u64,
     rigorous_tests: &mut u64,
 ) -> Result<Bound, SolveError> {
+    let (d, n) = (cert.data.d, cert.data.n);
     let dn = (d * n) as f64;
     let room = room(allowed, sdp_value, cost);
     let proof = proof.filter(|_| fresh && verified);
     let mut search = ShiftSearch {
-        d,
-        n,
-        edges,
         tests: factorizations,
         last: None,
         target_failed: false,
@@ -219,16 +209,7 @@ pub(super) fn best_bound(
             // A floor below half of what the budget leaves beside eta needs no a posteriori
             // residual.
             let enough = enough_floor(allowed, sdp_value, cost, dn, eta);
-            rounding_floor(
-                cert.factor,
-                d,
-                n,
-                edges,
-                cert.lambda,
-                eta,
-                amplification,
-                enough,
-            )
+            rounding_floor(cert.factor, &cert.data, eta, amplification, enough)
         }
     };
     let mut bound = (eta + floor, floor, floor_schur, eta, rows);
@@ -242,16 +223,8 @@ pub(super) fn best_bound(
             floor,
             floor_schur,
             rows,
-        } = test_shift(
-            cert.factor,
-            d,
-            n,
-            edges,
-            cert.lambda,
-            eta2,
-            Some((amplification, 0.0)),
-        )
-        .map_err(SolveError::Sparse)?
+        } = test_shift(cert.factor, &cert.data, eta2, Some((amplification, 0.0)))
+            .map_err(SolveError::Sparse)?
         {
             if eta + floor < bound.0 {
                 bound = (eta + floor, floor, floor_schur, eta, rows);
@@ -262,15 +235,20 @@ pub(super) fn best_bound(
     // arithmetic, but the certificate proves the dual bound for the Lambda it was assembled
     // with, and F(Y) evaluated in floating point can be off by far more than the floor when the
     // data's magnitudes cancel (a fuzzed graph gave F(Y) = 4.7e17 above a cost of 72.8).
-    let lower_bound = dual_value_below(cert.lambda, d, n, bound.1 * dn, bound.3, dn);
+    let lower_bound = dual_value_below(cert.data.lambda, d, n, bound.1 * dn, bound.3, dn);
     // The rigorous bound by norms, and, once the bound closes the gap (the verification ends
     // there), by the factorization with the translational floor subtracted: the larger is kept.
-    let mut rigorous = dual_value_below(cert.lambda, d, n, bound.2 * dn, bound.3, dn);
+    let mut rigorous = dual_value_below(cert.data.lambda, d, n, bound.2 * dn, bound.3, dn);
     if cost - lower_bound <= allowed && opts.rigorous_tries > 0 {
-        if let Some((eta_r, rows)) =
-            rigorous_shift(cert, d, n, edges, opts, bound.3, bound.4, rigorous_tests)?
-        {
-            rigorous = rigorous.max(dual_value_below(cert.lambda, d, n, rows.rot_sum, eta_r, dn));
+        if let Some((eta_r, rows)) = rigorous_shift(cert, opts, bound.3, bound.4, rigorous_tests)? {
+            rigorous = rigorous.max(dual_value_below(
+                cert.data.lambda,
+                d,
+                n,
+                rows.rot_sum,
+                eta_r,
+                dn,
+            ));
         }
     }
     // No true lower bound exceeds the cost of a feasible estimate. One that does shows that an
@@ -307,9 +285,6 @@ pub(super) fn best_bound(
 #[allow(clippy::too_many_arguments)]
 fn rigorous_shift(
     cert: &mut Certificate<'_, '_>,
-    d: usize,
-    n: usize,
-    edges: &[Edge],
     opts: &Options,
     eta: f64,
     base: RowFloors,
@@ -329,9 +304,8 @@ fn rigorous_shift(
             f64::INFINITY
         };
         let eps = 2.0 * base.trans_max;
-        if let Some(rows) =
-            rigorous_shift_test(cert.factor, d, n, edges, cert.lambda, eta_r, eps, enough)
-                .map_err(SolveError::Sparse)?
+        if let Some(rows) = rigorous_shift_test(cert.factor, &cert.data, eta_r, eps, enough)
+            .map_err(SolveError::Sparse)?
         {
             return Ok(Some((eta_r, rows)));
         }
@@ -339,14 +313,12 @@ fn rigorous_shift(
             escalated = true;
             left -= 1;
             *tests += 1;
-            let plain = test_shift(cert.factor, d, n, edges, cert.lambda, eta, None)
-                .map_err(SolveError::Sparse)?;
+            let plain =
+                test_shift(cert.factor, &cert.data, eta, None).map_err(SolveError::Sparse)?;
             if !matches!(plain, ShiftTest::Proven { .. }) {
                 return Ok(None);
             }
-            let post = cert
-                .factor
-                .row_floors(d, n, edges, cert.lambda, eta, 0.0, 0.0);
+            let post = cert.factor.row_floors(&cert.data, eta, 0.0, 0.0);
             if post.a_posteriori {
                 base = post;
                 eta_r = eta;

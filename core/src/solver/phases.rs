@@ -7,7 +7,7 @@ use super::setup::data_matrices;
 use super::{Options, Preconditioner, SolveError};
 use crate::certificate::{min_eigenpair, test_shift, EigScratch, ShiftTest};
 use crate::graph::Edge;
-use crate::matrices::{objective, Analysis, Factor, Kind};
+use crate::matrices::{objective, Analysis, CertificateData, Factor, Kind};
 use crate::problem::{factor_preconditioner, Clock, SeSync, SolveEvent};
 use crate::rounding::round_solution;
 use crate::staircase::{escape_saddle, evaluate, usable_curvature, Escape, Levels, StairOptions};
@@ -184,7 +184,12 @@ impl<'a, 'g> Phases<'_, 'a, 'g> {
             let mut factor = analysis.factor_with(0, n, keep_a, &mut s)?;
             f(&mut Certificate {
                 factor: &mut factor,
-                lambda,
+                data: CertificateData {
+                    d,
+                    n,
+                    edges,
+                    lambda,
+                },
             })
         });
         self.verify_us += self.clock.micros().saturating_sub(t0);
@@ -255,7 +260,7 @@ impl Levels for Phases<'_, '_, '_> {
         let t0 = self.clock.micros();
         self.clock.event(SolveEvent::Verification { rank: shape.r });
         let f = self.evaluate(y, shape, counters)?;
-        let (d, n, edges) = (shape.d, shape.n, self.edges());
+        let (d, n) = (shape.d, shape.n);
         self.verify_us += self.clock.micros().saturating_sub(t0);
         // The shift the gap tolerance needs, with F(Y) for the cost (the rounding comes later; the
         // bound tests again if the rounded cost asks for less).
@@ -274,7 +279,7 @@ impl Levels for Phases<'_, '_, '_> {
                 floor,
                 floor_schur,
                 rows,
-            } = test_shift(c.factor, d, n, edges, c.lambda, aim, floor)?
+            } = test_shift(c.factor, &c.data, aim, floor)?
             {
                 return Ok((
                     true,
@@ -290,7 +295,7 @@ impl Levels for Phases<'_, '_, '_> {
                 return Ok((false, None));
             }
             *tests += 1;
-            let r = test_shift(c.factor, d, n, edges, c.lambda, eta, None)?;
+            let r = test_shift(c.factor, &c.data, eta, None)?;
             Ok((matches!(r, ShiftTest::Proven { .. }), None))
         })?;
         self.proof = proof;

@@ -104,7 +104,6 @@ pub(super) fn verify_and_round(
 ) -> Result<Estimate, SolveError> {
     let (d, n) = (shape.d, shape.n);
     let dn = (d * n) as f64;
-    let edges = phases.edges;
     let mut polish = 0usize;
     let mut last_eta = f64::INFINITY;
     // The staircase proved eta_c at its final point; not at a point this function lifted to.
@@ -125,9 +124,6 @@ pub(super) fn verify_and_round(
         let bound = phases.with_certificate(|c| {
             best_bound(
                 c,
-                edges,
-                d,
-                n,
                 sdp_value,
                 cost,
                 opts,
