@@ -89,7 +89,11 @@ impl Plan {
         for kind in [Kind::Translational, Kind::Rotational, Kind::Certificate] {
             let dim = kind_dim(kind, d, n);
             let bound = pattern_bound(kind, d, n, m);
-            let one = pattern_req(kind, d, n, m).and(SymbolicCholesky::total_req(dim, bound));
+            // The certificate's order, when only it is held, beside its analysis.
+            let order = Req::idx(if kind == Kind::Certificate { dim } else { 0 });
+            let one = pattern_req(kind, d, n, m)
+                .and(SymbolicCholesky::total_req(dim, bound))
+                .and(order);
             worst = worst.or(one);
         }
         // Components: parent, label, local numbering, members.
@@ -189,11 +193,27 @@ fn plan_connected(
     let mut kept = [Req::EMPTY; 3];
     let mut peaks = [Req::EMPTY; 3];
     let mut sizes = [FactorSizes::default(); 3];
-    let kinds = [Kind::Translational, Kind::Rotational, Kind::Certificate];
+    let kinds = [Kind::Translational, Kind::Rotational];
     for (k, kind) in kinds.into_iter().enumerate() {
         // Each analysis alone, measured without keeping it (L's rows are walked, not written).
         let keep = opts.keeps_pattern(kind);
         (sizes[k], kept[k], peaks[k]) = Analysis::measure(kind, d, n, edges, keep, scratch)?;
     }
-    Ok(Footprint::new(d, n, opts, sizes, kept, peaks))
+    let (cert, keep) = (Kind::Certificate, opts.keeps_pattern(Kind::Certificate));
+    let mut order = Req::EMPTY;
+    (sizes[2], kept[2], peaks[2]) = if opts.hold_certificate_analysis {
+        Analysis::measure(cert, d, n, edges, keep, scratch)?
+    } else {
+        // Only the order is held: made (and measured) first, then the analysis in it.
+        let mut s = scratch.scope();
+        let start = s.in_use();
+        let perm = s.idx(kind_dim(cert, d, n))?;
+        Analysis::order(cert, d, n, edges, perm, &mut s)?;
+        order = s.high_water().minus(start);
+        let out = Analysis::measure_ordered(cert, d, n, edges, keep, perm, &mut s)?;
+        let used = s.high_water();
+        scratch.absorb(used);
+        out
+    };
+    Ok(Footprint::new(d, n, opts, sizes, kept, peaks, order))
 }

@@ -246,3 +246,52 @@ fn a_rank_d_solve_certifies_the_fixtures_in_less_memory() {
         );
     }
 }
+
+#[test]
+fn the_held_certificate_order_gives_the_analysis_amd_gives_in_less_memory() {
+    use sesync_core::matrices::{kind_dim, Analysis, Kind};
+    for name in FIXTURES {
+        let loaded = fixture(name);
+        let g = loaded.graph();
+        let (d, n, edges) = (g.d(), g.n(), g.edges());
+        let dim = kind_dim(Kind::Certificate, d, n);
+        let mut f = vec![0.0; 1 << 21];
+        let mut arena = Arena::new(&mut f);
+        let amd = Analysis::new(Kind::Certificate, d, n, edges, false, &mut arena).unwrap();
+        let perm = arena.idx(dim).unwrap();
+        Analysis::order(Kind::Certificate, d, n, edges, perm, &mut arena).unwrap();
+        let perm: &[u32] = perm;
+        let before = arena.in_use();
+        let ordered =
+            Analysis::new_ordered(Kind::Certificate, d, n, edges, false, perm, &mut arena).unwrap();
+        let (a, b) = (amd.symbolic, ordered.symbolic);
+        assert_eq!(a.perm(), b.perm(), "{name}");
+        assert_eq!(a.parent(), b.parent(), "{name}");
+        assert_eq!(a.l_col_ptr(), b.l_col_ptr(), "{name}");
+        for j in 0..dim {
+            assert_eq!(a.l_rows().col(j), b.l_rows().col(j), "{name}: column {j}");
+        }
+        // The ordered analysis borrows the order: n indices fewer than the AMD one keeps.
+        let kept = arena.in_use().minus(before);
+        let (_, measured, _) =
+            Analysis::measure(Kind::Certificate, d, n, edges, false, &mut arena).unwrap();
+        assert_eq!(kept.idx + dim, measured.idx, "{name}");
+        // A solve that holds only the order gives the held analysis' results bit for bit.
+        let held = Options::default();
+        let order = Options {
+            hold_certificate_analysis: false,
+            ..held
+        };
+        let words = |o: &Options| plan_graph(&g, o).unwrap().total.buffer_len();
+        let (r1, _) = solve_in(&g, &held, words(&held));
+        let (r2, hw) = solve_in(&g, &order, words(&order));
+        let (r1, r2) = (r1.unwrap(), r2.unwrap());
+        assert_eq!(r1.cost.to_bits(), r2.cost.to_bits(), "{name}");
+        assert_eq!(r1.lower_bound.to_bits(), r2.lower_bound.to_bits(), "{name}");
+        assert_eq!(r1.counters.hvps, r2.counters.hvps, "{name}");
+        assert!(
+            hw.bytes() <= plan_graph(&g, &order).unwrap().bytes(),
+            "{name}"
+        );
+    }
+}

@@ -39,7 +39,33 @@ impl<'a> Analysis<'a> {
         keep_pattern: bool,
         arena: &mut Arena<'a>,
     ) -> Result<Self, MatrixError> {
-        let tree = Self::tree(kind, d, n, edges, keep_pattern, arena)?;
+        Self::new_in(kind, d, n, edges, keep_pattern, None, arena)
+    }
+
+    /// [`Self::new`] in the order `perm` (from [`Self::order`]), which the analysis borrows: no
+    /// AMD run, and n indices fewer kept.
+    pub fn new_ordered(
+        kind: Kind,
+        d: usize,
+        n: usize,
+        edges: &[Edge],
+        keep_pattern: bool,
+        perm: &'a [u32],
+        arena: &mut Arena<'a>,
+    ) -> Result<Self, MatrixError> {
+        Self::new_in(kind, d, n, edges, keep_pattern, Some(perm), arena)
+    }
+
+    fn new_in(
+        kind: Kind,
+        d: usize,
+        n: usize,
+        edges: &[Edge],
+        keep_pattern: bool,
+        perm: Option<&'a [u32]>,
+        arena: &mut Arena<'a>,
+    ) -> Result<Self, MatrixError> {
+        let tree = Self::tree(kind, d, n, edges, keep_pattern, perm, arena)?;
         let rows = arena.idx(tree.rows_len())?;
         let symbolic = {
             let mut s = arena.scope();
@@ -63,9 +89,34 @@ impl<'a> Analysis<'a> {
         keep_pattern: bool,
         arena: &mut Arena<'_>,
     ) -> Result<(FactorSizes, Req, Req), MatrixError> {
+        Self::measure_in(kind, d, n, edges, keep_pattern, None, arena)
+    }
+
+    /// [`Self::measure`] for [`Self::new_ordered`] in the order `perm`.
+    pub fn measure_ordered(
+        kind: Kind,
+        d: usize,
+        n: usize,
+        edges: &[Edge],
+        keep_pattern: bool,
+        perm: &[u32],
+        arena: &mut Arena<'_>,
+    ) -> Result<(FactorSizes, Req, Req), MatrixError> {
+        Self::measure_in(kind, d, n, edges, keep_pattern, Some(perm), arena)
+    }
+
+    fn measure_in(
+        kind: Kind,
+        d: usize,
+        n: usize,
+        edges: &[Edge],
+        keep_pattern: bool,
+        perm: Option<&[u32]>,
+        arena: &mut Arena<'_>,
+    ) -> Result<(FactorSizes, Req, Req), MatrixError> {
         let mut s = arena.scope();
         let start = s.in_use();
-        let tree = Self::tree(kind, d, n, edges, keep_pattern, &mut s)?;
+        let tree = Self::tree(kind, d, n, edges, keep_pattern, perm, &mut s)?;
         let before_rows = s.in_use();
         let rows = Req::idx(tree.rows_len());
         let mut peak = s.high_water();
@@ -88,14 +139,35 @@ impl<'a> Analysis<'a> {
         Ok((sizes, kept, peak))
     }
 
-    /// The order, tree and L's column pointers of `kind` ([`SymbolicSlots::analyze`]), kept in
-    /// `arena`; A's pattern is built (twice: to count, then to analyse) in scopes.
+    /// The AMD order of `kind`'s pattern into `perm` (its order, [`kind_dim`]), for
+    /// [`Self::new_ordered`]; the pattern and the ordering's scratch are built in a scope of
+    /// `arena` and released. The same order as [`Self::new`]'s.
+    pub fn order(
+        kind: Kind,
+        d: usize,
+        n: usize,
+        edges: &[Edge],
+        perm: &mut [u32],
+        arena: &mut Arena<'_>,
+    ) -> Result<(), MatrixError> {
+        let mut s = arena.scope();
+        let pattern = build_pattern(kind, d, n, edges, &mut s)?;
+        let out = crate::sparse::amd::order(&pattern.with_values(&[]), perm, &mut s);
+        let peak = s.high_water();
+        arena.absorb(peak);
+        out.map(|_| ()).map_err(MatrixError::Sparse)
+    }
+
+    /// The order (AMD, or `perm` lent), tree and L's column pointers of `kind`
+    /// ([`SymbolicSlots::analyze`]), kept in `arena`; A's pattern is built (twice: to count, then
+    /// to analyse) in scopes.
     fn tree<'b>(
         kind: Kind,
         d: usize,
         n: usize,
         edges: &[Edge],
         keep_pattern: bool,
+        perm: Option<&'b [u32]>,
         arena: &mut Arena<'b>,
     ) -> Result<SymbolicTree<'b>, MatrixError> {
         let nnz = {
@@ -111,10 +183,16 @@ impl<'a> Analysis<'a> {
         } else {
             Kept::Compact
         };
-        let slots = SymbolicSlots::carve(dim, nnz, kept, arena)?;
+        let (slots, ordering) = match perm {
+            Some(p) => (
+                SymbolicSlots::carve_lent(dim, nnz, kept, p, arena)?,
+                Ordering::Given(p),
+            ),
+            None => (SymbolicSlots::carve(dim, nnz, kept, arena)?, Ordering::Amd),
+        };
         let mut s = arena.scope();
         let pattern = build_pattern(kind, d, n, edges, &mut s)?;
-        let tree = slots.analyze(pattern.with_values(&[]), Ordering::Amd, &mut s);
+        let tree = slots.analyze(pattern.with_values(&[]), ordering, &mut s);
         let peak = s.high_water();
         arena.absorb(peak);
         Ok(tree?)

@@ -93,7 +93,8 @@ pub fn kind_dim(kind: Kind, d: usize, n: usize) -> usize {
 }
 
 /// Call `f(row, col)` for every upper-triangle entry of the pattern of `kind` (duplicates allowed).
-fn for_each_entry(kind: Kind, d: usize, n: usize, edges: &[Edge], f: &mut dyn FnMut(usize, usize)) {
+/// Generic, not `dyn`: the two passes of [`build_pattern`] inline their closures.
+fn for_each_entry(kind: Kind, d: usize, n: usize, edges: &[Edge], mut f: impl FnMut(usize, usize)) {
     let rot0 = match kind {
         Kind::Translational => 0,
         Kind::Rotational => 0,
@@ -175,7 +176,7 @@ pub fn build_pattern<'a>(
     let dim = kind_dim(kind, d, n);
     let col_ptr = arena.idx(dim + 1)?;
     let mut total = 0usize;
-    for_each_entry(kind, d, n, edges, &mut |_, c| {
+    for_each_entry(kind, d, n, edges, |_, c| {
         col_ptr[c + 1] += 1;
         total += 1;
     });
@@ -184,7 +185,7 @@ pub fn build_pattern<'a>(
     }
     let rows = arena.idx(total)?;
     // Fill using col_ptr[c] as the insertion cursor, then shift back.
-    for_each_entry(kind, d, n, edges, &mut |r, c| {
+    for_each_entry(kind, d, n, edges, |r, c| {
         let p = col_ptr[c] as usize;
         rows[p] = r as u32;
         col_ptr[c] += 1;

@@ -4,7 +4,8 @@
 //!
 //! Held for the whole solve (in this order): the symbolic analyses (indices only) of the
 //! translational matrix, of the rotational one when the Cholesky preconditioner needs it, and of
-//! the certificate matrix unless each verification makes its own; the point Y (r_top d n), Lambda (n d^2) and the Jacobi diagonal (n).
+//! the certificate matrix, or only its AMD order when each verification makes the analysis in it;
+//! the point Y (r_top d n), Lambda (n d^2) and the Jacobi diagonal (n).
 //! Then, one at a time, each phase that makes Q~ products first carves the data matrices for its
 //! rank ([`Footprint::data`]: the translational factor, refactored in the phase, with its solve
 //! scratch), so that no translational factor is held beside the certificate factor:
@@ -13,7 +14,7 @@
 //! - optimize(r): data, the preconditioner factor (Cholesky only) and the trust region's 6 r d n
 //!   vectors;
 //! - verify(r): Y Q~ (r d n) with data, then (both released) the certificate factor (and its
-//!   analysis, when it is not held);
+//!   analysis in the held order, when the analysis is not held);
 //! - escape(r): data at r + 1, the preconditioner factor, the eigenvector (d n), then the
 //!   eigen-solver's blocks or, after them, two (r + 1) d n points;
 //! - round: data at d, rotations and translations (the cost is summed edge by edge).
@@ -98,8 +99,13 @@ pub struct Footprint {
     /// The certificate factor keeps a copy of its matrix ([`Options::residual_copy`]).
     pub residual_copy: bool,
     /// The certificate analysis is held for the whole solve
-    /// ([`Options::hold_certificate_analysis`]); otherwise each verification makes its own.
+    /// ([`Options::hold_certificate_analysis`]); otherwise only its order is held, and each
+    /// verification makes the analysis in it (`kept[2]` and `peaks[2]` are then that analysis',
+    /// which borrows the order).
     pub holds_certificate: bool,
+    /// The high-water mark while the certificate's order is made (the order itself included),
+    /// above what was in use: when the analysis is not held.
+    pub order: Req,
 }
 
 impl Footprint {
@@ -111,6 +117,7 @@ impl Footprint {
         factors: [FactorSizes; 3],
         kept: [Req; 3],
         peaks: [Req; 3],
+        order: Req,
     ) -> Footprint {
         Footprint {
             d,
@@ -124,6 +131,11 @@ impl Footprint {
             eig_block: opts.eig_block_size,
             residual_copy: opts.residual_copy,
             holds_certificate: opts.hold_certificate_analysis,
+            order: if opts.hold_certificate_analysis {
+                Req::EMPTY
+            } else {
+                order
+            },
         }
     }
 
@@ -150,17 +162,32 @@ impl Footprint {
             .filter(|&k| k != CERTIFICATE || self.holds_certificate)
     }
 
-    /// What the held analyses keep.
-    pub fn analyses(&self) -> Req {
-        self.held().fold(Req::EMPTY, |a, k| a.and(self.kept[k]))
+    /// The certificate's order, when it is held instead of its analysis.
+    fn held_order(&self) -> Req {
+        if self.holds_certificate {
+            Req::EMPTY
+        } else {
+            Req::idx(self.factors[CERTIFICATE].dim)
+        }
     }
 
-    /// The high-water mark while the held analyses are made, one after the other.
+    /// What the held analyses keep (and the certificate's order, when only it is held).
+    pub fn analyses(&self) -> Req {
+        self.held()
+            .fold(Req::EMPTY, |a, k| a.and(self.kept[k]))
+            .and(self.held_order())
+    }
+
+    /// The high-water mark while the held analyses are made, one after the other, then the
+    /// certificate's order when only it is held.
     pub fn analysis_peak(&self) -> Req {
         let (mut below, mut peak) = (Req::EMPTY, Req::EMPTY);
         for k in self.held() {
             peak = peak.or(below.and(self.peaks[k]));
             below = below.and(self.kept[k]);
+        }
+        if !self.holds_certificate {
+            peak = peak.or(below.and(self.order));
         }
         peak
     }

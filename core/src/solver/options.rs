@@ -62,10 +62,11 @@ pub struct Options {
     /// Off in [`Options::firmware`]: the factor then holds only L and D (A is filled into L's own
     /// storage), and the a priori floor is used.
     pub residual_copy: bool,
-    /// Hold the certificate matrix's symbolic analysis for the whole solve (true), or redo it
-    /// (ordering included, deterministic) inside every verification's scope, so that it is not
-    /// held while the trust region runs: less memory at the optimize phase's peak, one more
-    /// analysis per verification. Off in [`Options::firmware`].
+    /// Hold the certificate matrix's symbolic analysis for the whole solve (true), or hold only
+    /// its AMD order (made once) and redo the rest of the analysis in that order inside every
+    /// verification's scope, so that it is not held while the trust region runs: less memory at
+    /// the optimize phase's peak, one more analysis (without ordering) per verification. Off in
+    /// [`Options::firmware`].
     pub hold_certificate_analysis: bool,
     /// Shifts the rigorous bound tries (eta, 4 eta, 16 eta, ...; one factorization each, no
     /// memory beyond the certificate factor's) once the bound closes the gap: the factorization

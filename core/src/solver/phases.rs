@@ -3,7 +3,7 @@
 //! no preconditioner factor while certifying.
 
 use super::bounds::{aimed_shift, enough_floor, Certificate, Proof};
-use super::setup::data_matrices;
+use super::setup::{data_matrices, CertificateAnalysis};
 use super::{Options, Preconditioner, SolveError};
 use crate::certificate::{min_eigenpair, test_shift, EigScratch, ShiftTest};
 use crate::graph::Edge;
@@ -30,8 +30,8 @@ pub(super) struct Phases<'s, 'a, 'g> {
     pub trans: Analysis<'a>,
     /// Analysis of L(G~rho), when the Cholesky preconditioner holds one.
     pub rot: Option<Analysis<'a>>,
-    /// Analysis of the certificate matrix, when it is held (else each verification makes one).
-    pub cert: Option<Analysis<'a>>,
+    /// Analysis of the certificate matrix, or only its order (each verification then makes one).
+    pub cert: CertificateAnalysis<'a>,
     /// Lambda blocks at the last evaluated point (n d^2).
     pub lambda: &'s mut [f64],
     /// The Jacobi diagonal (n).
@@ -173,10 +173,18 @@ impl<'a, 'g> Phases<'_, 'a, 'g> {
         } = self;
         let out = in_scope!(arena, |s| {
             let here;
-            let analysis = match cert {
-                Some(a) => &*a,
-                None => {
-                    here = Analysis::new(Kind::Certificate, d, n, edges, keep_a, &mut s)?;
+            let analysis = match *cert {
+                CertificateAnalysis::Held(ref a) => a,
+                CertificateAnalysis::Order(perm) => {
+                    here = Analysis::new_ordered(
+                        Kind::Certificate,
+                        d,
+                        n,
+                        edges,
+                        keep_a,
+                        perm,
+                        &mut s,
+                    )?;
                     &here
                 }
             };

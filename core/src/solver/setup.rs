@@ -8,7 +8,7 @@ use super::{Initialization, Options, Preconditioner, SolveError};
 use crate::chordal::chordal_initialization;
 use crate::error::{Buffer, GraphError};
 use crate::graph::{Edge, Graph};
-use crate::matrices::{Analysis, DataMatrices, FactorSizes, Kind, MatrixError};
+use crate::matrices::{kind_dim, Analysis, DataMatrices, FactorSizes, Kind, MatrixError};
 use crate::problem::{jacobi_diagonal, regularization_shift};
 use crate::sparse::SparseError;
 use crate::stiefel::{lift, random_point, Rng, Shape};
@@ -28,8 +28,8 @@ pub(super) struct Persistent<'a, 'g> {
     /// Analysis of L(G~rho), held for the Cholesky preconditioner (the chordal initialization
     /// analyses it in its own scope otherwise).
     pub rot: Option<Analysis<'a>>,
-    /// Analysis of the certificate matrix, when it is held (else each verification makes one).
-    pub cert: Option<Analysis<'a>>,
+    /// Analysis of the certificate matrix, or only its order.
+    pub cert: CertificateAnalysis<'a>,
     /// Sizes of the certificate matrix and its factor.
     pub cert_sizes: FactorSizes,
     /// The staircase point (r_top d n).
@@ -42,6 +42,16 @@ pub(super) struct Persistent<'a, 'g> {
     pub r_top: usize,
     /// Sizes of L(G~rho) and its factor (measured even when the analysis is not held).
     pub rot_sizes: FactorSizes,
+}
+
+/// What the solve holds of the certificate matrix's analysis ([`Options::hold_certificate_analysis`]).
+#[derive(Clone, Copy)]
+pub(super) enum CertificateAnalysis<'a> {
+    /// The whole analysis, made once.
+    Held(Analysis<'a>),
+    /// Its AMD order only: each verification makes the analysis in it, in its own scope, and
+    /// releases it (no ordering run per verification).
+    Order(&'a [u32]),
 }
 
 /// The Q~ products' analysis and what the preconditioner needs, from [`Persistent::initialize`].
@@ -76,22 +86,36 @@ impl<'a, 'g> Persistent<'a, 'g> {
         } else {
             None
         };
+        let mut order = Req::EMPTY;
         let cert = if opts.hold_certificate_analysis {
-            Some(analyse(Kind::Certificate, 2, arena)?)
+            CertificateAnalysis::Held(analyse(Kind::Certificate, 2, arena)?)
         } else {
-            None
+            let start = arena.in_use();
+            let perm = arena.idx(kind_dim(Kind::Certificate, d, n))?;
+            // In a scope of its own: the arena's mark may hold an earlier, higher peak.
+            let mut s = arena.scope();
+            Analysis::order(Kind::Certificate, d, n, edges, perm, &mut s)?;
+            let peak = s.high_water();
+            arena.absorb(peak);
+            order = peak.minus(start);
+            CertificateAnalysis::Order(perm)
         };
         // Not held: measured once here in a scope, as the verifications will make it.
-        let cert_sizes = match &cert {
-            Some(c) => c.sizes(),
-            None => sizes_in_scope(
-                Kind::Certificate,
-                graph,
-                opts,
-                arena,
-                &mut kept[2],
-                &mut peaks[2],
-            )?,
+        let cert_sizes = match cert {
+            CertificateAnalysis::Held(c) => c.sizes(),
+            CertificateAnalysis::Order(perm) => in_scope!(arena, |s| {
+                let (sizes, k, p) = Analysis::measure_ordered(
+                    Kind::Certificate,
+                    d,
+                    n,
+                    edges,
+                    opts.keeps_pattern(Kind::Certificate),
+                    perm,
+                    &mut s,
+                )?;
+                (kept[2], peaks[2]) = (k, p);
+                Ok(sizes)
+            })?,
         };
         // Not held (Jacobi or no preconditioner): the chordal initialization analyses L(G~rho) in
         // its own scope; measure that analysis once here so that the fit below is exact.
@@ -107,7 +131,7 @@ impl<'a, 'g> Persistent<'a, 'g> {
             )?,
         };
         let sizes = [t.sizes(), rot_sizes, cert_sizes];
-        let fp = Footprint::new(d, n, opts, sizes, kept, peaks);
+        let fp = Footprint::new(d, n, opts, sizes, kept, peaks, order);
         // The limit covers the whole arena: what was in use before this solve counts too.
         let limit = opts.memory_limit.saturating_sub(in_use_before.bytes());
         let Some(r_top) = fp.fit(opts.r_max, avail, limit) else {

@@ -132,6 +132,12 @@ impl<'a> SymbolicCholesky<'a> {
         )
     }
 
+    /// [`Self::persistent_req_of`] for an analysis in a lent order
+    /// ([`SymbolicSlots::carve_lent`]): the same arrays without the order.
+    pub const fn persistent_req_lent(n: usize, nnz_upper: usize, kept: Kept) -> Req {
+        Req::idx(Self::persistent_req_of(n, nnz_upper, kept).idx - n)
+    }
+
     /// L's stored row indices for `a` in `ordering` ([`SymbolicTree::rows_len`]; the analysis
     /// runs in a scope of `arena`, which needs [`Self::total_req`]; nothing stays): with
     /// [`Self::total_req`], what [`Self::analyze_with`] needs.
@@ -283,10 +289,17 @@ pub struct SymbolicSlots<'a> {
     n: usize,
     nnz: usize,
     kept: Kept,
-    perm: &'a mut [u32],
+    perm: PermSlot<'a>,
     /// iperm, C's pointers and rows and the map (as kept), parent and L's pointers, in that
     /// order: lent to the ordering, which does not need them yet.
     rest: &'a mut [u32],
+}
+
+/// Where an analysis' order lives: carved with it (the ordering writes it), or lent by the caller
+/// (made once, shared by analyses that are made and released again, such as each verification's).
+enum PermSlot<'a> {
+    Carved(&'a mut [u32]),
+    Lent(&'a [u32]),
 }
 
 impl<'a> SymbolicSlots<'a> {
@@ -304,7 +317,29 @@ impl<'a> SymbolicSlots<'a> {
             n,
             nnz,
             kept,
-            perm: arena.idx(n)?,
+            perm: PermSlot::Carved(arena.idx(n)?),
+            rest: arena.idx(rest_len)?,
+        })
+    }
+
+    /// [`Self::carve`] for an analysis in the caller's order `perm` (`perm[k]`: the original index
+    /// of pivot k), which it borrows instead of copying: n indices fewer
+    /// ([`SymbolicCholesky::persistent_req_lent`]). [`Self::analyze`] then uses `perm`, whatever
+    /// its `ordering` says, and fails on a `perm` that is no permutation of 0..n.
+    pub fn carve_lent(
+        n: usize,
+        nnz: usize,
+        kept: Kept,
+        perm: &'a [u32],
+        arena: &mut Arena<'a>,
+    ) -> Result<Self, SparseError> {
+        check_len(perm.len(), n)?;
+        let rest_len = SymbolicCholesky::persistent_req_lent(n, nnz, kept).idx;
+        Ok(SymbolicSlots {
+            n,
+            nnz,
+            kept,
+            perm: PermSlot::Lent(perm),
             rest: arena.idx(rest_len)?,
         })
     }
@@ -328,21 +363,25 @@ impl<'a> SymbolicSlots<'a> {
             rest,
             ..
         } = self;
-        match ordering {
-            Ordering::Amd => {
+        let perm: &'a [u32] = match (perm, ordering) {
+            (PermSlot::Lent(p), _) => p,
+            (PermSlot::Carved(perm), Ordering::Amd) => {
                 amd::order_lending(&a, perm, rest, scratch)?;
                 rest.fill(0);
+                perm
             }
-            Ordering::Natural => {
+            (PermSlot::Carved(perm), Ordering::Natural) => {
                 for (k, p) in perm.iter_mut().enumerate() {
                     *p = k as u32;
                 }
+                perm
             }
-            Ordering::Given(p) => {
+            (PermSlot::Carved(perm), Ordering::Given(p)) => {
                 check_len(p.len(), n)?;
-                perm.copy_from_slice(p)
+                perm.copy_from_slice(p);
+                perm
             }
-        }
+        };
         let pattern = if kept.pattern() { n + 1 + nnz } else { 0 };
         let (iperm, rest) = rest.split_at_mut(n);
         let (c, rest) = rest.split_at_mut(pattern);
@@ -385,7 +424,7 @@ impl<'a> SymbolicSlots<'a> {
 pub struct SymbolicTree<'a> {
     n: usize,
     nnz: usize,
-    perm: &'a mut [u32],
+    perm: &'a [u32],
     iperm: &'a mut [u32],
     c_col_ptr: &'a mut [u32],
     c_row_idx: &'a mut [u32],
