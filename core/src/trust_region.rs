@@ -153,10 +153,11 @@ pub struct RtrResult {
     pub iterations: u64,
 }
 
-/// Scratch vectors for [`rtr`]: six of r * d * n entries and one n*d*d block buffer.
+/// Scratch vectors for [`rtr`]: five of r * d * n entries and one n*d*d block buffer.
 ///
-/// Six is what the iteration needs at once: the gradient, the step eta and H eta, and tCG's
-/// residual, direction and H direction. tCG's preconditioned residual z lives in the H direction
+/// Five is what the iteration needs at once: the gradient, the step eta, and tCG's residual,
+/// direction and H direction. H eta is not stored: the model needs only <eta, H eta>, which tCG
+/// updates from its scalars (one inner product <eta, H delta> per product). tCG's preconditioned residual z lives in the H direction
 /// buffer: z is made after H delta has updated eta, H eta and the residual, and is dead once the
 /// next direction is formed, before the next H delta. The candidate point and its Y Q~ reuse
 /// tCG's residual and direction once tCG has returned, and the preconditioned gradient of the
@@ -164,7 +165,6 @@ pub struct RtrResult {
 pub struct RtrScratch<'a> {
     grad: &'a mut [f64],
     eta: &'a mut [f64],
-    heta: &'a mut [f64],
     res: &'a mut [f64],
     delta: &'a mut [f64],
     /// H delta, and the preconditioned residual z between two products.
@@ -172,7 +172,7 @@ pub struct RtrScratch<'a> {
     lambda: &'a mut [f64],
 }
 
-const RTR_VECTORS: usize = 6;
+const RTR_VECTORS: usize = 5;
 
 impl<'a> RtrScratch<'a> {
     /// Memory for rank up to `r_max`.
@@ -190,7 +190,6 @@ impl<'a> RtrScratch<'a> {
         Ok(RtrScratch {
             grad: arena.f64s(len)?,
             eta: arena.f64s(len)?,
-            heta: arena.f64s(len)?,
             res: arena.f64s(len)?,
             delta: arena.f64s(len)?,
             hdelta: arena.f64s(len)?,
@@ -198,7 +197,7 @@ impl<'a> RtrScratch<'a> {
         })
     }
 
-    /// Memory of [`Self::with_lambda`]: the six vectors alone.
+    /// Memory of [`Self::with_lambda`]: the five vectors alone.
     pub fn vectors_req(r: usize, d: usize, n: usize) -> Req {
         Req::f64s(RTR_VECTORS * r * d * n)
     }
@@ -223,7 +222,6 @@ impl<'a> RtrScratch<'a> {
         Ok(RtrScratch {
             grad: arena.f64s(len)?,
             eta: arena.f64s(len)?,
-            heta: arena.f64s(len)?,
             res: arena.f64s(len)?,
             delta: arena.f64s(len)?,
             hdelta: arena.f64s(len)?,
@@ -301,6 +299,8 @@ impl<P: Problem> Ctx<'_, P> {
 /// Outcome of one truncated-CG solve.
 struct TcgOut {
     hit_boundary: bool,
+    /// <eta, H eta> of the returned step, from tCG's scalar recurrence.
+    e_he: f64,
     out_of_budget: bool,
     /// The step's length in the preconditioner's norm (the radius when it hit the boundary).
     m_norm: f64,
@@ -318,13 +318,15 @@ fn tcg<P: Problem>(
     s: &mut TcgVecs<'_>,
 ) -> Result<TcgOut, OptError> {
     s.eta.fill(0.0);
-    s.heta.fill(0.0);
     s.res.copy_from_slice(grad);
     // s.hdelta holds the preconditioned gradient z: the caller computed it for its stopping test.
     let mut z_r = inner(s.hdelta, s.res);
     let mut d_pd = z_r;
     let mut e_pd = 0.0;
     let mut e_pe = 0.0;
+    // <eta, H eta>: with eta' = eta + a delta, <eta', H eta'> = <eta, H eta> + 2 a <eta, H delta>
+    // + a^2 <delta, H delta> (H symmetric), so H eta needs no vector of its own.
+    let mut e_he = 0.0;
     for (dl, zv) in s.delta.iter_mut().zip(s.hdelta.iter()) {
         *dl = -zv;
     }
@@ -335,6 +337,7 @@ fn tcg<P: Problem>(
         if !ctx.hvp_budget_left() {
             return Ok(TcgOut {
                 hit_boundary: false,
+                e_he,
                 out_of_budget: true,
                 m_norm: libm::sqrt(e_pe),
             });
@@ -342,6 +345,7 @@ fn tcg<P: Problem>(
         ctx.counters.cg_iterations += 1;
         ctx.hess(y, lambda, s.delta, s.hdelta)?;
         let d_hd = check_finite(inner(s.delta, s.hdelta))?;
+        let e_hd = inner(s.eta, s.hdelta);
         let alpha = z_r / d_hd;
         let e_pe_new = e_pe + 2.0 * alpha * e_pd + alpha * alpha * d_pd;
         if d_hd <= 0.0 || e_pe_new >= r2 || !alpha.is_finite() {
@@ -350,16 +354,16 @@ fn tcg<P: Problem>(
             let tau = (-e_pd + libm::sqrt(disc)) / d_pd;
             let tau = if tau.is_finite() { tau } else { 0.0 };
             axpy(tau, s.delta, s.eta);
-            axpy(tau, s.hdelta, s.heta);
             return Ok(TcgOut {
                 hit_boundary: true,
+                e_he: e_he + 2.0 * tau * e_hd + tau * tau * d_hd,
                 out_of_budget: false,
                 m_norm: radius,
             });
         }
         e_pe = e_pe_new;
         axpy(alpha, s.delta, s.eta);
-        axpy(alpha, s.hdelta, s.heta);
+        e_he += 2.0 * alpha * e_hd + alpha * alpha * d_hd;
         axpy(alpha, s.hdelta, s.res);
         // Re-project the residual: keeps it tangent against accumulated rounding.
         project_tangent(y, s.res, ctx.shape);
@@ -382,6 +386,7 @@ fn tcg<P: Problem>(
     }
     Ok(TcgOut {
         hit_boundary: false,
+        e_he,
         out_of_budget: false,
         m_norm: libm::sqrt(e_pe),
     })
@@ -389,7 +394,6 @@ fn tcg<P: Problem>(
 
 struct TcgVecs<'s> {
     eta: &'s mut [f64],
-    heta: &'s mut [f64],
     res: &'s mut [f64],
     delta: &'s mut [f64],
     /// H delta, and z = P res from the residual's update to the next direction.
@@ -433,7 +437,6 @@ pub fn rtr<P: Problem>(
     let lambda = &mut scratch.lambda[..shape.n * shape.d * shape.d];
     let mut vecs = TcgVecs {
         eta: &mut scratch.eta[..len],
-        heta: &mut scratch.heta[..len],
         res: &mut scratch.res[..len],
         delta: &mut scratch.delta[..len],
         hdelta: &mut scratch.hdelta[..len],
@@ -473,7 +476,7 @@ pub fn rtr<P: Problem>(
         ctx.counters.rtr_iterations += 1;
         let out = tcg(&mut ctx, opts, y, lambda, grad, radius, &mut vecs)?;
         // Model decrease: -<grad, eta> - 1/2 <eta, Hess eta>.
-        let model_decrease = -inner(grad, vecs.eta) - 0.5 * inner(vecs.eta, vecs.heta);
+        let model_decrease = -inner(grad, vecs.eta) - 0.5 * out.e_he;
         retract(y, vecs.eta, shape, vecs.res)?;
         let f_new = ctx.cost(vecs.res, vecs.delta)?;
         let actual = f - f_new;

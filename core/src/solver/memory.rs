@@ -11,7 +11,7 @@
 //! scratch), so that no translational factor is held beside the certificate factor:
 //! - init: the data matrices, the amplification bound's and the regularization's scratch; then
 //!   the rotational factor (and its analysis, when it is not held) and the chordal rotations;
-//! - optimize(r): data, the preconditioner factor (Cholesky only) and the trust region's 6 r d n
+//! - optimize(r): data, the preconditioner factor (Cholesky only) and the trust region's 5 r d n
 //!   vectors;
 //! - verify(r): Y Q~ (r d n) with data, then (both released) the certificate factor (and its
 //!   analysis in the held order, when the analysis is not held);
