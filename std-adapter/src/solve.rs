@@ -6,7 +6,7 @@ use std::time::Instant;
 use serde_json::{json, Value};
 use sesync_core::plan::Plan;
 use sesync_core::solver::{solve_timed, Options, Report, SolveError, Status};
-use sesync_core::trust_region::{Clock, SolveEvent};
+use sesync_core::trust_region::{Clock, SolveEvent, WorkLimits};
 use sesync_core::{Arena, Edge, Graph, Pose};
 
 /// Microseconds since construction, from `std::time::Instant`.
@@ -87,7 +87,43 @@ impl Clock for Observed<'_> {
 }
 
 /// [`solve_graph`], with the solver's events passed to `on_event` as they happen.
+///
+/// The workspace grows on demand: when the staircase may climb (r_max above the first rank) and
+/// no work or memory limit is set, the first solve runs in a workspace planned for the first rank
+/// only, which is where every benchmark dataset certifies; only if it ends `max_rank_reached` (it
+/// needed a saddle escape) is the graph solved again, from the start, in the workspace for r_max.
+/// The second solve is the one a single solve at r_max makes (deterministic: the same result bit
+/// for bit), so the only cost of the first is its time when it does not suffice. With a limit set,
+/// one solve in the workspace for r_max (the limits count one solve's work).
 pub fn solve_graph_observed(
+    graph: &Graph<'_>,
+    opts: &Options,
+    on_event: &mut dyn FnMut(SolveEvent),
+) -> Result<HostSolution, SolveError> {
+    // Bad options are the caller's error, not a reason to try a smaller workspace.
+    opts.validate(graph.d())?;
+    let first = opts.first_rank(graph.d());
+    let unlimited = opts.limits == WorkLimits::UNLIMITED && opts.memory_limit == usize::MAX;
+    if opts.r_max > first && unlimited {
+        let low = Options {
+            r_max: first,
+            ..*opts
+        };
+        let sol = solve_in_planned(graph, &low, on_event)?;
+        let climbs = |r: &Report| r.status == Status::MaxRankReached;
+        if !climbs(&sol.report) && !sol.components.iter().any(climbs) {
+            return Ok(sol);
+        }
+        let mut full = solve_in_planned(graph, opts, on_event)?;
+        full.plan_s += sol.plan_s;
+        full.solve_s += sol.solve_s;
+        return Ok(full);
+    }
+    solve_in_planned(graph, opts, on_event)
+}
+
+/// Plan `graph` with `opts`, allocate exactly that workspace, solve.
+fn solve_in_planned(
     graph: &Graph<'_>,
     opts: &Options,
     on_event: &mut dyn FnMut(SolveEvent),

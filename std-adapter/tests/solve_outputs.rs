@@ -332,8 +332,11 @@ fn info_shows_the_plan_a_solve_allocates() {
         serde_json::from_str(&ok(&run(&["info", p(&f), "--json"], &[]))).unwrap();
     let solve: serde_json::Value =
         serde_json::from_str(&ok(&run(&["solve", p(&f), "--json"], &[]))).unwrap();
+    // The fixture certifies at the first rank: a solve allocates that rank's plan, not r_max's.
+    let first = info["plan_bytes"]["host_first_rank"].as_u64().unwrap();
+    assert_eq!(first, solve["workspace_bytes"].as_u64().unwrap());
     let bytes = info["plan_bytes"]["host_defaults"].as_u64().unwrap();
-    assert_eq!(bytes, solve["workspace_bytes"].as_u64().unwrap());
+    assert!(first < bytes, "{info}");
     let firmware = info["plan_bytes"]["firmware_defaults"].as_u64().unwrap();
     assert!(firmware > 0 && firmware != bytes, "{info}");
     let text = ok(&run(&["info", p(&f)], &[]));
@@ -345,6 +348,9 @@ fn info_shows_the_plan_a_solve_allocates() {
     );
     assert!(text.contains(&format!(
         "workspace plan: {firmware} bytes (firmware defaults, r_max 3)"
+    )));
+    assert!(text.contains(&format!(
+        "workspace plan: {first} bytes (host first rank, r_max 3)"
     )));
 }
 

@@ -295,3 +295,48 @@ fn the_held_certificate_order_gives_the_analysis_amd_gives_in_less_memory() {
         );
     }
 }
+
+/// The host adapter's workspace grows on demand: planned for the first rank, and for r_max only
+/// when that solve ended `max_rank_reached`; either way the result is a single full solve's.
+#[test]
+fn the_host_workspace_is_the_first_ranks_unless_the_staircase_climbs() {
+    use sesync_std::solve::solve_graph;
+    let mut climbed = 0;
+    for name in FIXTURES {
+        let loaded = fixture(name);
+        let g = loaded.graph();
+        for init in [Initialization::Chordal, Initialization::Random(7)] {
+            let opts = Options {
+                init,
+                ..Options::default()
+            };
+            let low = Options {
+                r_max: opts.first_rank(g.d()),
+                ..opts
+            };
+            let full = plan_graph(&g, &opts).unwrap();
+            let (single, _) = solve_in(&g, &opts, full.total.buffer_len());
+            let single = single.unwrap();
+            let host = solve_graph(&g, &opts).unwrap();
+            let case = format!("{name} {init:?}: {:?}", host.report);
+            let at_first = single.rank == low.r_max && single.status != Status::MaxRankReached;
+            let expected = if at_first {
+                plan_graph(&g, &low).unwrap()
+            } else {
+                full
+            };
+            assert_eq!(host.plan.bytes(), expected.bytes(), "{case}");
+            climbed += usize::from(!at_first);
+            assert_eq!(host.report.status, single.status, "{case}");
+            assert_eq!(host.report.cost.to_bits(), single.cost.to_bits(), "{case}");
+            assert_eq!(
+                host.report.lower_bound.to_bits(),
+                single.lower_bound.to_bits(),
+                "{case}"
+            );
+            assert_eq!(host.report.rank, single.rank, "{case}");
+        }
+    }
+    // Both paths were taken.
+    assert!(climbed > 0 && climbed < 2 * FIXTURES.len(), "{climbed}");
+}

@@ -258,9 +258,16 @@ fn info(args: &InfoArgs) -> Result<String, String> {
         .map_err(|e| format!("{}: {e}", args.file.display()))?;
     let ((kappa_min, kappa_max), (tau_min, tau_max)) = g.weight_ranges();
     let s = loaded.summary();
-    // The arena a solve needs, one column per option set.
+    // The arena a solve needs, one column per option set. A host solve allocates the first
+    // rank's, and r_max's only if the staircase climbs (`solve_graph_observed`).
+    let host = Options::default();
+    let first_rank = Options {
+        r_max: host.first_rank(g.d()),
+        ..host
+    };
     let columns = [
-        ("host_defaults", Options::default()),
+        ("host_first_rank", first_rank),
+        ("host_defaults", host),
         ("firmware_defaults", Options::firmware(g.d())),
     ];
     let mut plans = Vec::new();
