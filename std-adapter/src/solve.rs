@@ -88,13 +88,16 @@ impl Clock for Observed<'_> {
 
 /// [`solve_graph`], with the solver's events passed to `on_event` as they happen.
 ///
-/// The workspace grows on demand: when the staircase may climb (r_max above the first rank) and
-/// no work or memory limit is set, the first solve runs in a workspace planned for the first rank
-/// only, which is where every benchmark dataset certifies; only if it ends `max_rank_reached` (it
-/// needed a saddle escape) is the graph solved again, from the start, in the workspace for r_max.
-/// The second solve is the one a single solve at r_max makes (deterministic: the same result bit
-/// for bit), so the only cost of the first is its time when it does not suffice. With a limit set,
-/// one solve in the workspace for r_max (the limits count one solve's work).
+/// The workspace grows on demand when no work or memory limit is set. The first solve runs in the
+/// plan for the first rank only, which is where every benchmark dataset certifies. The graph is
+/// solved again, from the start, only when that solve fell short for lack of memory:
+/// - it ended `max_rank_reached` (it needed a saddle escape): again in the plan for r_max;
+/// - it ended `gap_above_tolerance` without [`Options::residual_copy`]: again with the copy of the
+///   certificate matrix, whose a posteriori rounding floor is far tighter on long trajectories.
+///
+/// Each solve is deterministic, so the result is the one a single solve with the final options
+/// gives, bit for bit; the cost is the earlier solves' time when they do not suffice. With a
+/// limit set, one solve with `opts` as given (the limits count one solve's work).
 pub fn solve_graph_observed(
     graph: &Graph<'_>,
     opts: &Options,
@@ -102,24 +105,37 @@ pub fn solve_graph_observed(
 ) -> Result<HostSolution, SolveError> {
     // Bad options are the caller's error, not a reason to try a smaller workspace.
     opts.validate(graph.d())?;
-    let first = opts.first_rank(graph.d());
     let unlimited = opts.limits == WorkLimits::UNLIMITED && opts.memory_limit == usize::MAX;
-    if opts.r_max > first && unlimited {
-        let low = Options {
-            r_max: first,
-            ..*opts
-        };
-        let sol = solve_in_planned(graph, &low, on_event)?;
-        let climbs = |r: &Report| r.status == Status::MaxRankReached;
-        if !climbs(&sol.report) && !sol.components.iter().any(climbs) {
-            return Ok(sol);
-        }
-        let mut full = solve_in_planned(graph, opts, on_event)?;
-        full.plan_s += sol.plan_s;
-        full.solve_s += sol.solve_s;
-        return Ok(full);
+    if !unlimited {
+        return solve_in_planned(graph, opts, on_event);
     }
-    solve_in_planned(graph, opts, on_event)
+    let mut cur = Options {
+        r_max: opts.first_rank(graph.d()),
+        ..*opts
+    };
+    let (mut plan_s, mut solve_s) = (0.0, 0.0);
+    loop {
+        let mut sol = solve_in_planned(graph, &cur, on_event)?;
+        plan_s += sol.plan_s;
+        solve_s += sol.solve_s;
+        let ended =
+            |s: Status| sol.report.status == s || sol.components.iter().any(|c| c.status == s);
+        let next = if ended(Status::MaxRankReached) && cur.r_max < opts.r_max {
+            Options {
+                r_max: opts.r_max,
+                ..cur
+            }
+        } else if ended(Status::GapAboveTolerance) && !cur.residual_copy {
+            Options {
+                residual_copy: true,
+                ..cur
+            }
+        } else {
+            (sol.plan_s, sol.solve_s) = (plan_s, solve_s);
+            return Ok(sol);
+        };
+        cur = next;
+    }
 }
 
 /// Plan `graph` with `opts`, allocate exactly that workspace, solve.

@@ -104,3 +104,42 @@ fn a_long_weakly_connected_drive_certifies() {
         r.allowed_gap
     );
 }
+
+/// The same drive without the copy of the certificate matrix: the a priori rounding floor is too
+/// coarse and the solve ends `gap_above_tolerance` with a true bound; the host adapter then solves
+/// again with the copy (`sesync_std::solve::solve_graph`), and its result is that solve's, bit for
+/// bit, in the first rank's workspace.
+#[test]
+fn the_host_adds_the_residual_copy_only_when_the_floor_needs_it() {
+    use sesync_std::solve::plan_graph;
+    let bytes = sesync_tests::drive::drive_g2o(1, 8, 1e-2, 5e-4);
+    let loaded = read_graph_from_bytes(&bytes, &ReadOptions::default()).unwrap();
+    let g = loaded.graph();
+    let rank_d = Options {
+        r_max: g.d(),
+        ..Options::default()
+    };
+    assert!(!rank_d.residual_copy);
+    // A limit makes solve_graph solve once, with the options as given.
+    let once = |o: Options| Options {
+        limits: sesync_core::trust_region::WorkLimits {
+            hvps: 1 << 40,
+            ..sesync_core::trust_region::WorkLimits::UNLIMITED
+        },
+        ..o
+    };
+    let lean = solve_graph(&g, &once(rank_d)).unwrap().report;
+    assert_eq!(lean.status, Status::GapAboveTolerance, "{lean:?}");
+    assert!(lean.lower_bound <= lean.cost, "{lean:?}");
+    let copy = Options {
+        residual_copy: true,
+        ..rank_d
+    };
+    let with_copy = solve_graph(&g, &once(copy)).unwrap().report;
+    let host = solve_graph(&g, &Options::default()).unwrap();
+    let r = &host.report;
+    assert_eq!(r.status, Status::GloballyOptimal, "{r:?}");
+    assert_eq!(r.cost.to_bits(), with_copy.cost.to_bits());
+    assert_eq!(r.lower_bound.to_bits(), with_copy.lower_bound.to_bits());
+    assert_eq!(host.plan.bytes(), plan_graph(&g, &copy).unwrap().bytes());
+}

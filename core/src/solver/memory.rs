@@ -5,7 +5,7 @@
 //! Held for the whole solve (in this order): the symbolic analyses (indices only) of the
 //! translational matrix, of the rotational one when the Cholesky preconditioner needs it, and of
 //! the certificate matrix, or only its AMD order when each verification makes the analysis in it;
-//! the point Y (r_top d n), Lambda (n d^2) and the Jacobi diagonal (n).
+//! the point Y (r_top d n), Lambda (n d^2) and, with the Jacobi preconditioner, its diagonal (n).
 //! Then, one at a time, each phase that makes Q~ products first carves the data matrices for its
 //! rank ([`Footprint::data`]: the translational factor, refactored in the phase, with its solve
 //! scratch), so that no translational factor is held beside the certificate factor:
@@ -94,6 +94,8 @@ pub struct Footprint {
     pub chordal: bool,
     /// The Cholesky preconditioner (a rotational factor while optimizing and escaping).
     pub cholesky: bool,
+    /// The Jacobi preconditioner (its diagonal, n entries, is held for the whole solve).
+    pub jacobi: bool,
     /// LOBPCG block size.
     pub eig_block: usize,
     /// The certificate factor keeps a copy of its matrix ([`Options::residual_copy`]).
@@ -128,6 +130,7 @@ impl Footprint {
             peaks,
             chordal: opts.init == Initialization::Chordal,
             cholesky: opts.preconditioner == Preconditioner::RegularizedCholesky,
+            jacobi: opts.preconditioner == Preconditioner::Jacobi,
             eig_block: opts.eig_block_size,
             residual_copy: opts.residual_copy,
             holds_certificate: opts.hold_certificate_analysis,
@@ -205,12 +208,21 @@ impl Footprint {
         self.factor_req(TRANSLATIONAL, w).and(Req::f64s(self.n * w))
     }
 
+    /// Entries of the Jacobi diagonal: n with the Jacobi preconditioner, else none.
+    pub fn jacobi_len(&self) -> usize {
+        if self.jacobi {
+            self.n
+        } else {
+            0
+        }
+    }
+
     /// Held for the whole solve at largest rank `r_top`.
     pub fn persistent(&self, r_top: usize) -> Req {
         let (d, n) = (self.d, self.n);
         self.analyses()
             .and(self.point(r_top))
-            .and(Req::f64s(n * d * d + n))
+            .and(Req::f64s(n * d * d + self.jacobi_len()))
     }
 
     /// Initialization (beyond the persistent part).

@@ -58,9 +58,13 @@ pub struct Options {
     /// only as high as its phases fit in the smaller of this and the arena ([`super::Report::max_rank`]).
     pub memory_limit: usize,
     /// Keep a copy of the certificate matrix beside its factor, for the a posteriori residual
-    /// C - L D L^T (a floating-point floor far tighter than the a priori one on large graphs).
-    /// Off in [`Options::firmware`]: the factor then holds only L and D (A is filled into L's own
-    /// storage), and the a priori floor is used.
+    /// C - L D L^T (a floating-point floor far tighter than the a priori one on long
+    /// trajectories). Off by default: the factor then holds only L and D (A is filled into L's
+    /// own storage), and the a priori floor is used. Without it the 12 datasets end with the same
+    /// statuses and bounds bit for bit except kitti_00's (relative gap 8.1e-7 instead of 7.2e-7,
+    /// certified), in 9-30% less workspace; a long weakly connected drive needs it to certify.
+    /// The host adapter turns it on and solves again when a solve without it ends
+    /// `gap_above_tolerance` (`sesync_std::solve::solve_graph`).
     pub residual_copy: bool,
     /// Hold the certificate matrix's symbolic analysis for the whole solve (true), or hold only
     /// its AMD order (made once) and redo the rest of the analysis in that order inside every
@@ -96,7 +100,7 @@ impl Default for Options {
             polish_rounds: 3,
             seed: 0x5e5e_5e5e,
             memory_limit: usize::MAX,
-            residual_copy: true,
+            residual_copy: false,
             hold_certificate_analysis: true,
             rigorous_tries: 0,
         }
@@ -107,8 +111,8 @@ impl Options {
     /// Defaults for firmware, from the measurements in the README ("Linking into firmware"): the
     /// staircase held at rank d (r0 = r_max = d), and the Jacobi preconditioner, which needs no
     /// factor while optimizing (15-25% less memory on cube-shaped graphs, at 2-5 times the
-    /// Hessian products; on long trajectories far more, so hosts keep the Cholesky default). No
-    /// copy of the certificate matrix is kept ([`Options::residual_copy`]).
+    /// Hessian products; on long trajectories far more, so hosts keep the Cholesky default), and
+    /// the certificate's analysis made per verification in its held order.
     ///
     /// Rank d: the certificate proves optimality at any rank (its bound tr(Lambda) - eta d n does
     /// not depend on r), and from the chordal initialization [R; 0] a rank above d adds rows that
@@ -121,7 +125,6 @@ impl Options {
             r0: d,
             r_max: d,
             preconditioner: Preconditioner::Jacobi,
-            residual_copy: false,
             hold_certificate_analysis: false,
             ..Options::default()
         }

@@ -34,7 +34,7 @@ pub(super) struct Phases<'s, 'a, 'g> {
     pub cert: CertificateAnalysis<'a>,
     /// Lambda blocks at the last evaluated point (n d^2).
     pub lambda: &'s mut [f64],
-    /// The Jacobi diagonal (n).
+    /// The Jacobi diagonal (n; empty unless the preconditioner is Jacobi).
     pub jacobi: &'s [f64],
     /// Which preconditioner.
     pub kind: Preconditioner,

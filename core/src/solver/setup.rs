@@ -36,7 +36,7 @@ pub(super) struct Persistent<'a, 'g> {
     pub y: &'a mut [f64],
     /// Lambda blocks (n d^2).
     pub lambda: &'a mut [f64],
-    /// The Jacobi diagonal (n).
+    /// The Jacobi diagonal (n; empty unless the preconditioner is Jacobi).
     pub jacobi: &'a mut [f64],
     /// The largest rank the staircase may climb to: r_max, or less if the arena holds less.
     pub r_top: usize,
@@ -147,7 +147,7 @@ impl<'a, 'g> Persistent<'a, 'g> {
             cert_sizes,
             y: arena.f64s(r_top * d * n)?,
             lambda: arena.f64s(n * d * d)?,
-            jacobi: arena.f64s(n)?,
+            jacobi: arena.f64s(fp.jacobi_len())?,
             r_top,
             rot_sizes,
         })
@@ -214,7 +214,9 @@ impl<'a, 'g> Persistent<'a, 'g> {
             }
             Ok(())
         })?;
-        jacobi_diagonal(edges, self.jacobi);
+        if !self.jacobi.is_empty() {
+            jacobi_diagonal(edges, self.jacobi);
+        }
         Ok(out)
     }
 }

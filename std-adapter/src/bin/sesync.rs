@@ -87,6 +87,11 @@ struct SolverArgs {
     /// 4 eta, 16 eta, ...), reported as rigorous_lower_bound and rigorous_certified.
     #[arg(long, default_value_t = Options::default().rigorous_tries)]
     rigorous: usize,
+    /// Keep a copy of the certificate matrix from the first solve (its a posteriori rounding
+    /// floor). Without this flag the copy is made only when a solve without it ends
+    /// gap_above_tolerance, which is then solved again with it.
+    #[arg(long)]
+    residual_copy: bool,
 }
 
 impl SolverArgs {
@@ -105,6 +110,7 @@ impl SolverArgs {
             eig_block_size: self.eig_block,
             preconditioner: self.preconditioner,
             rigorous_tries: self.rigorous,
+            residual_copy: self.residual_copy,
             ..Default::default()
         };
         if let Some(seed) = self.random_init {
