@@ -86,29 +86,38 @@ impl NumericCholesky<'_> {
                         let j = r_k[jj] as usize;
                         let m = r_k.len() - jj;
                         let acc = &mut t[..m];
-                        for c in kf..kl {
+                        // Column c of K from row j on, and its scale L(j, c) D_c.
+                        let scaled = |c: usize| -> Result<(&[f64], f64), SparseError> {
                             let off = lp[c] as usize + (kl - 1 - c) + jj;
-                            let col = &store[off..off + m];
-                            let s = col[0] * store[nnz_l + c];
-                            if c == kf {
-                                for (x, &v) in acc.iter_mut().zip(col) {
-                                    *x = v * s;
-                                }
-                            } else {
-                                for (x, &v) in acc.iter_mut().zip(col) {
-                                    *x += v * s;
-                                }
+                            let col = store.get(off..off + m).ok_or(SparseError::Internal)?;
+                            Ok((col, col[0] * store[nnz_l + c]))
+                        };
+                        let (col, s) = scaled(kf)?;
+                        for (x, &v) in acc.iter_mut().zip(col) {
+                            *x = v * s;
+                        }
+                        let mut c = kf + 1;
+                        while c + 4 <= kl {
+                            let q = [scaled(c)?, scaled(c + 1)?, scaled(c + 2)?, scaled(c + 3)?];
+                            add_scaled4(acc, q, 1.0);
+                            c += 4;
+                        }
+                        for c in c..kl {
+                            let (col, s) = scaled(c)?;
+                            for (x, &v) in acc.iter_mut().zip(col) {
+                                *x += v * s;
                             }
                         }
                         store[nnz_l + j] -= acc[0];
                         // Row i of column j sits at lp[j] + rel[i] - (j - f) - 1.
                         let base = lp[j] as usize;
                         let skip = j - f + 1;
+                        let rows_j = li.col(j);
                         for (&i, &x) in r_k[jj + 1..].iter().zip(&acc[1..]) {
                             let pos = (base + rel[i as usize] as usize)
                                 .checked_sub(skip)
                                 .ok_or(SparseError::Internal)?;
-                            if li.col(j).get(pos - base) != Some(&i) {
+                            if rows_j.get(pos - base) != Some(&i) {
                                 return Err(SparseError::Internal);
                             }
                             store[pos] -= x;
@@ -127,14 +136,27 @@ impl NumericCholesky<'_> {
                 let pj = lp[j] as usize;
                 let lenj = len(j);
                 let mut dj = store[nnz_l + j];
-                for c in f..j {
+                // Column c from row j + 1 on holds exactly column j's rows, scaled by L(j, c) D_c
+                // (d_j loses L(j, c)^2 D_c, in the same order).
+                let (lo, hi) = store.split_at_mut(pj);
+                let (hi, dv) = hi.split_at_mut(nnz_l - pj);
+                let col_j = &mut hi[..lenj];
+                let mut scaled = |c: usize| {
                     let pc = lp[c] as usize;
-                    let ljc = store[pc + (j - c - 1)];
-                    let s = ljc * store[nnz_l + c];
+                    let ljc = lo[pc + (j - c - 1)];
+                    let s = ljc * dv[c];
                     dj -= ljc * s;
-                    // Column c from row j + 1 on holds exactly column j's rows.
-                    let (lo, hi) = store.split_at_mut(pj);
-                    for (x, &v) in hi[..lenj].iter_mut().zip(&lo[pc + (j - c)..]) {
+                    (lo.get(pc + (j - c)..).unwrap_or(&[]), s)
+                };
+                let mut c = f;
+                while c + 4 <= j {
+                    let q = [scaled(c), scaled(c + 1), scaled(c + 2), scaled(c + 3)];
+                    add_scaled4(col_j, q, -1.0);
+                    c += 4;
+                }
+                for c in c..j {
+                    let (col, s) = scaled(c);
+                    for (x, &v) in col_j.iter_mut().zip(col) {
                         *x -= s * v;
                     }
                 }
@@ -162,5 +184,24 @@ impl NumericCholesky<'_> {
         }
         self.factored = true;
         Ok(())
+    }
+}
+
+/// `acc[i] += sign * (v_k[i] s_k)` for k = 0, 1, 2, 3 in turn, element by element (`sign` is 1 or
+/// -1: an add or a subtract of the product): the operations of four axpys one after the other, in
+/// the same order for every element, so the result is theirs bit for bit; `acc` is read and
+/// written once instead of four times. Each `v_k` has at least `acc.len()` entries.
+#[inline]
+fn add_scaled4(acc: &mut [f64], q: [(&[f64], f64); 4], sign: f64) {
+    let [(v0, s0), (v1, s1), (v2, s2), (v3, s3)] = q;
+    let it = acc.iter_mut().zip(v0).zip(v1).zip(v2).zip(v3);
+    if sign > 0.0 {
+        for ((((x, &a), &b), &c), &d) in it {
+            *x = (((*x + a * s0) + b * s1) + c * s2) + d * s3;
+        }
+    } else {
+        for ((((x, &a), &b), &c), &d) in it {
+            *x = (((*x - s0 * a) - s1 * b) - s2 * c) - s3 * d;
+        }
     }
 }
