@@ -17,7 +17,8 @@ use crate::workspace::{Arena, Req};
 
 /// The symbolic analysis of one of the three matrices, kept for the whole solve: indices only
 /// (ordering, the permuted pattern C, elimination tree, L's column pointers). A's own pattern is
-/// built twice in a scope and released: once to count its entries, once for the analysis. The
+/// built in a scope and released (when C's pattern is kept, once more before, to count its
+/// entries). The
 /// numeric factor is carved per phase from the analysis ([`Analysis::factor`]) and filled in place.
 #[derive(Clone, Copy, Debug)]
 pub struct Analysis<'a> {
@@ -159,8 +160,8 @@ impl<'a> Analysis<'a> {
     }
 
     /// The order (AMD, or `perm` lent), tree and L's column pointers of `kind`
-    /// ([`SymbolicSlots::analyze`]), kept in `arena`; A's pattern is built (twice: to count, then
-    /// to analyse) in scopes.
+    /// ([`SymbolicSlots::analyze`]), kept in `arena`; A's pattern is built in a scope (and, for a
+    /// kept pattern, once before to count its entries).
     fn tree<'b>(
         kind: Kind,
         d: usize,
@@ -170,12 +171,16 @@ impl<'a> Analysis<'a> {
         perm: Option<&'b [u32]>,
         arena: &mut Arena<'b>,
     ) -> Result<SymbolicTree<'b>, MatrixError> {
-        let nnz = {
+        // Only a kept pattern is sized by A's entries: count them first (a compact analysis's
+        // slots do not depend on them, and it takes them from the pattern it analyses).
+        let nnz = if keep_pattern {
             let mut s = arena.scope();
             let nnz = build_pattern(kind, d, n, edges, &mut s)?.nnz();
             let peak = s.high_water();
             arena.absorb(peak);
             nnz
+        } else {
+            0
         };
         let dim = kind_dim(kind, d, n);
         let kept = if keep_pattern {

@@ -97,7 +97,7 @@ impl NumericCholesky<'_> {
                             *x = v * s;
                         }
                         let mut c = kf + 1;
-                        while c + 4 <= kl {
+                        while m >= FUSE_MIN && c + 4 <= kl {
                             let q = [scaled(c)?, scaled(c + 1)?, scaled(c + 2)?, scaled(c + 3)?];
                             add_scaled4(acc, q, 1.0);
                             c += 4;
@@ -149,7 +149,7 @@ impl NumericCholesky<'_> {
                     (lo.get(pc + (j - c)..).unwrap_or(&[]), s)
                 };
                 let mut c = f;
-                while c + 4 <= j {
+                while lenj >= FUSE_MIN && c + 4 <= j {
                     let q = [scaled(c), scaled(c + 1), scaled(c + 2), scaled(c + 3)];
                     add_scaled4(col_j, q, -1.0);
                     c += 4;
@@ -186,6 +186,10 @@ impl NumericCholesky<'_> {
         Ok(())
     }
 }
+
+/// Shortest column for which [`add_scaled4`] pays: below it, its setup costs more than the
+/// three passes over the accumulator it saves (2D graphs' supernodes are mostly that short).
+const FUSE_MIN: usize = 8;
 
 /// `acc[i] += sign * (v_k[i] s_k)` for k = 0, 1, 2, 3 in turn, element by element (`sign` is 1 or
 /// -1: an add or a subtract of the product): the operations of four axpys one after the other, in

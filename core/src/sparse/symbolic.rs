@@ -355,13 +355,15 @@ impl<'a> SymbolicSlots<'a> {
     ) -> Result<SymbolicTree<'a>, SparseError> {
         a.validate_upper()?;
         let n = self.n;
-        check_shape(&a, n, self.nnz)?;
+        // A compact analysis keeps nothing sized by nnz: its slots take it from `a`.
+        let nnz = if self.kept.pattern() {
+            self.nnz
+        } else {
+            a.nnz()
+        };
+        check_shape(&a, n, nnz)?;
         let SymbolicSlots {
-            nnz,
-            kept,
-            perm,
-            rest,
-            ..
+            kept, perm, rest, ..
         } = self;
         let perm: &'a [u32] = match (perm, ordering) {
             (PermSlot::Lent(p), _) => p,
