@@ -1,5 +1,6 @@
-//! Host-side solve: a `Vec`-backed workspace sized exactly from the core's plan, a wall clock, and
-//! the result as JSON.
+//! Host-side solve: a `Vec`-backed workspace sized exactly from the core's plan (the first rank's,
+//! grown only when the solve needs more: [`solve_graph_observed`]), a wall clock, and the result as
+//! JSON.
 
 use std::time::Instant;
 
@@ -65,7 +66,8 @@ fn plan_with_edges(graph: &Graph<'_>, opts: &Options) -> Result<(Plan, Vec<Edge>
     Ok((plan, edge_scratch))
 }
 
-/// Plan, allocate exactly, solve.
+/// Plan, allocate exactly, solve; plan larger and solve again only when that fell short for lack of
+/// memory ([`solve_graph_observed`]).
 pub fn solve_graph(graph: &Graph<'_>, opts: &Options) -> Result<HostSolution, SolveError> {
     solve_graph_observed(graph, opts, &mut |_| {})
 }
