@@ -43,7 +43,8 @@ pub struct RtrOptions {
     pub max_iterations: usize,
     /// tCG iterations per outer iteration at most.
     pub max_inner: usize,
-    /// tCG residual reduction target kappa (linear) and exponent theta (superlinear).
+    /// tCG residual reduction target kappa (linear) and exponent theta (superlinear): tCG stops
+    /// once ||r|| <= ||r0|| min(||r0||^theta, kappa). The reference's defaults, 0.1 and 0.5.
     pub tcg_kappa: f64,
     /// See `tcg_kappa`.
     pub tcg_theta: f64,
@@ -64,7 +65,7 @@ impl Default for RtrOptions {
             max_iterations: 1000,
             max_inner: 10000,
             tcg_kappa: 0.1,
-            tcg_theta: 1.0,
+            tcg_theta: 0.5,
         }
     }
 }
