@@ -74,7 +74,7 @@ struct RunArgs {
     #[arg(long)]
     budget: Option<PathBuf>,
     /// Directory that `dataset:` paths resolve against (default: $SESYNC_DATASETS, else
-    /// <repo>/../shared/datasets).
+    /// `<repo>/../shared/datasets`).
     #[arg(long)]
     datasets: Option<PathBuf>,
     /// Only the graphs with these names (repeatable).

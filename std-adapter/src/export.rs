@@ -6,7 +6,7 @@
 //! - `reduced_incidence.mtx`: A (Section 3.1), n x m, the row of the pinned vertex empty;
 //! - `translational_factor_L.mtx`, `translational_factor_D.mtx`, `translational_perm.mtx`: the
 //!   core's sparse LDL^T of the pinned L(W^tau) (38a), P A P^T = L D L^T with L unit lower
-//!   triangular (n x n), D diagonal and P the permutation matrix (P[k, perm[k]] = 1);
+//!   triangular (n x n), D diagonal and P the permutation matrix (`P[k, perm[k]] = 1`);
 //! - `certificate.mtx`: the explicit certificate matrix at the solution (M (17b) with the
 //!   translation of the pinned vertex pinned, minus Lambda = SymBlockDiag(Q~ R^T R)), (n + dn)
 //!   square, symmetric, unshifted (eta = 0).

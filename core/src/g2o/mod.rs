@@ -1,8 +1,8 @@
 //! Streaming g2o reader and writer: no allocation, no panics, one fixed line buffer.
 //!
 //! The reader pulls bytes from any [`embedded_io::Read`], splits them into lines inside a caller
-//! buffer and feeds each measurement into a [`GraphStorage`] (edges with `push_edge`, `VERTEX_*`
-//! initial guesses with `set_pose`); the caller then calls [`GraphStorage::finish`]. Weights follow
+//! buffer and feeds each measurement into a [`GraphStorage`](crate::GraphStorage) (edges with `push_edge`, `VERTEX_*`
+//! initial guesses with `set_pose`); the caller then calls [`GraphStorage::finish`](crate::GraphStorage::finish). Weights follow
 //! the SE-Sync convention (see [`edge_weights_2d`] and [`edge_weights_3d`]).
 //!
 //! Field indices in errors count the tag as field 0, so in `EDGE_SE2 i j ...` the id `i` is field 1.

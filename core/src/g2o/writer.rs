@@ -126,7 +126,7 @@ pub fn write_vertex<W: Write>(w: &mut W, d: usize, id: u64, pose: &Pose) -> Resu
     line.send(w)
 }
 
-/// Write one edge with an isotropic information matrix that [`read_g2o`] maps back to its kappa
+/// Write one edge with an isotropic information matrix that [`read_g2o`](super::read_g2o) maps back to its kappa
 /// and tau (2D: I33 = kappa, translation tau*I; 3D: rotation 2*kappa*I, translation tau*I).
 pub fn write_edge<W: Write>(
     w: &mut W,

@@ -483,7 +483,7 @@ impl<'a> Factor<'a> {
     /// The residual is a posteriori (needs the copy of A) only when the a priori rows sum to more
     /// than `enough` times d n; the assembly error is always a posteriori (exact up to the sums of
     /// its absolute values, relatively below 1e-8 for rows of fewer than 1e7 terms). `eps` is the
-    /// translation diagonal's shift the matrix was filled with ([`fill_certificate_eps`]).
+    /// translation diagonal's shift the matrix was filled with ([`fill_certificate_eps`](super::certificate_matrix::fill_certificate_eps)).
     pub fn row_floors(
         &mut self,
         data: &CertificateData<'_>,

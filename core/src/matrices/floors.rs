@@ -2,7 +2,7 @@
 //! error bounds, where NaN (a bound that could not be computed) counts as infinite.
 
 /// The rounding floors of one factorization of the certificate matrix, from its rows (see
-/// [`Factor::row_floors`]): rho_i bounds row i's absolute sum of the error between the exact
+/// [`Factor::row_floors`](super::Factor::row_floors)): rho_i bounds row i's absolute sum of the error between the exact
 /// matrix and L D L^T.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RowFloors {

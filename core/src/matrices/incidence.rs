@@ -13,7 +13,7 @@ pub fn reduced_incidence_req(m: usize) -> Req {
 
 /// The reduced incidence matrix A (Section 3.1) as CSC, n x m: column e = (i, j) holds -1 at the
 /// tail i and +1 at the head j, with the row of PIN left out (its entries are structurally absent,
-/// so A Omega A^T is the pinned L(W^tau) of [`fill_translational`] without its identity entry).
+/// so A Omega A^T is the pinned L(W^tau) of [`fill_translational`](super::laplacian::fill_translational) without its identity entry).
 pub fn reduced_incidence<'a>(
     n: usize,
     edges: &[Edge],

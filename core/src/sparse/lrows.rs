@@ -10,7 +10,7 @@ use crate::workspace::Arena;
 /// being those of f from its (j - f)-th on (struct(L_j) = {j + 1} ∪ struct(L_{j+1})). Entry p of
 /// column j (p in `l_col_ptr[j]..l_col_ptr[j + 1]`, where its value is) has row
 /// `col(j)[p - l_col_ptr[j]]`. Sharing costs a start per column, so it is used only where it
-/// saves more than that ([`SymbolicTree::rows_len`]); otherwise every column has its own rows,
+/// saves more than that ([`SymbolicTree::rows_len`](super::SymbolicTree::rows_len)); otherwise every column has its own rows,
 /// starting at `l_col_ptr`.
 #[derive(Clone, Copy, Debug)]
 pub struct LRows<'a> {

@@ -56,7 +56,7 @@ impl<'a> NumericCholesky<'a> {
     }
 
     /// f64 words of scratch that a factorization of order n, or L's pattern, needs
-    /// ([`Work`]: one f64 vector and four index vectors). The caller lends it for each call, so
+    /// (`Work`: one f64 vector and four index vectors). The caller lends it for each call, so
     /// it can be the same memory as its solve scratch.
     pub const fn scratch_len(n: usize) -> usize {
         n.saturating_mul(3)
@@ -387,7 +387,7 @@ impl<'a> NumericCholesky<'a> {
     /// A posteriori residual of the last successful factorization: for every row i of
     /// R = C - L D L^T (C = P A P^T as factored), `row_sums[i] = sum_j |R_ij|` on the filled pattern.
     ///
-    /// L D L^T with D > 0 is positive semidefinite exactly, so lambda_min(C) >= -max_i row_sums[i]
+    /// L D L^T with D > 0 is positive semidefinite exactly, so lambda_min(C) >= `-max_i row_sums[i]`
     /// (Gershgorin for the symmetric R). Products and sums run in double-double arithmetic
     /// (error-free TwoProd/TwoSum), so the computed R is exact up to `8 u^2 (|L||D||L^T|)_ij`; the
     /// caller adds that term. `row_sums` has n entries; `scratch` at least

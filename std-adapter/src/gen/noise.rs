@@ -43,7 +43,7 @@ pub fn rotation_2d(theta: f64) -> [f64; 9] {
     [c, s, -s, c, 0.0, 0.0, 0.0, 0.0, 0.0]
 }
 
-/// exp(theta [v]_x) for a unit axis v (Rodrigues), column-major 3x3.
+/// `exp(theta [v]_x)` for a unit axis v (Rodrigues), column-major 3x3.
 pub fn rotation_axis_angle(v: [f64; 3], theta: f64) -> [f64; 9] {
     let (s, c) = (libm::sin(theta), libm::cos(theta));
     let k = 1.0 - c;

@@ -47,7 +47,7 @@ pub const fn order_req(n: usize, nnz_upper: usize) -> Req {
 }
 
 /// Index scratch for [`order_lending`] with a loan of `loan` indices: the arrays are taken from
-/// the loan while they fit ([`Carver`]: the n-arrays first, in order, then `iw`), the others
+/// the loan while they fit (`Carver`: the n-arrays first, in order, then `iw`), the others
 /// from the arena.
 pub const fn order_req_lending(n: usize, nnz_upper: usize, loan: usize) -> Req {
     let mut left = loan;
