@@ -67,6 +67,17 @@ pub fn sym_block(y: &[f64], x: &[f64], r: usize, d: usize, out: &mut [f64; MAX_D
 
 /// out_i -= a_i * s_i for every block, with s the d x d blocks given in `blocks` (n * d * d).
 pub fn sub_block_products(a: &[f64], blocks: &[f64], shape: Shape, out: &mut [f64]) {
+    if let Some(()) = with_dim_rank!(
+        shape.d,
+        shape.r,
+        sub_block_products_dr,
+        a,
+        blocks,
+        out,
+        shape.n
+    ) {
+        return;
+    }
     let (r, d) = (shape.r, shape.d);
     let bs = shape.block();
     for i in 0..shape.n {
@@ -80,6 +91,35 @@ pub fn sub_block_products(a: &[f64], blocks: &[f64], shape: Shape, out: &mut [f6
                 if s != 0.0 {
                     for (o, &av) in oq.iter_mut().zip(&ai[p * r..(p + 1) * r]) {
                         *o -= av * s;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// [`sub_block_products`] for d = D and r = R known at compile time: the same operations in the
+/// same order per entry, zero entries of s skipped as there (bit-identical).
+fn sub_block_products_dr<const D: usize, const R: usize>(
+    a: &[f64],
+    blocks: &[f64],
+    out: &mut [f64],
+    n: usize,
+) {
+    let (ab, _) = a[..n * D * R].as_chunks::<R>();
+    let (sb, _) = blocks[..n * D * D].as_chunks::<D>();
+    let (ob, _) = out[..n * D * R].as_chunks_mut::<R>();
+    for ((ai, si), oi) in ab
+        .chunks_exact(D)
+        .zip(sb.chunks_exact(D))
+        .zip(ob.chunks_exact_mut(D))
+    {
+        for q in 0..D {
+            for p in 0..D {
+                let s = si[q][p];
+                if s != 0.0 {
+                    for k in 0..R {
+                        oi[q][k] -= ai[p][k] * s;
                     }
                 }
             }
