@@ -212,21 +212,28 @@ fn product_dr<const D: usize, const R: usize>(edges: &[Edge], y: &[f64], out: &m
         };
         let (yi, yj) = (yi.as_chunks::<R>().0, yj.as_chunks::<R>().0);
         let (oi, oj) = (oi.as_chunks_mut::<R>().0, oj.as_chunks_mut::<R>().0);
+        // The two output blocks in locals: the compiler cannot tell the slices apart, so it would
+        // store and reload them around every update; the locals take the same operations in the
+        // same order, and are written back once.
+        let mut li: [[f64; R]; D] = core::array::from_fn(|a| oi[a]);
+        let mut lj: [[f64; R]; D] = core::array::from_fn(|a| oj[a]);
         let k = e.kappa;
         let rm = e.rotation(D);
         for a in 0..D {
             for c in 0..R {
-                oi[a][c] += k * yi[a][c];
-                oj[a][c] += k * yj[a][c];
+                li[a][c] += k * yi[a][c];
+                lj[a][c] += k * yj[a][c];
             }
             for b in 0..D {
                 let rab = k * rm[b * D + a];
                 for c in 0..R {
-                    oi[a][c] -= rab * yj[b][c];
-                    oj[b][c] -= rab * yi[a][c];
+                    li[a][c] -= rab * yj[b][c];
+                    lj[b][c] -= rab * yi[a][c];
                 }
             }
         }
+        oi[..D].copy_from_slice(&li);
+        oj[..D].copy_from_slice(&lj);
     }
 }
 
