@@ -206,10 +206,9 @@ fn plan_connected(
     } else {
         // Only the order is held: made (and measured) first, then the analysis in it.
         let mut s = scratch.scope();
-        let start = s.in_use();
-        let perm = s.idx(kind_dim(cert, d, n))?;
-        Analysis::order(cert, d, n, edges, perm, &mut s)?;
-        order = s.high_water().minus(start);
+        let dim = kind_dim(cert, d, n);
+        let perm = s.idx(dim)?;
+        order = Req::idx(dim).and(Analysis::order(cert, d, n, edges, perm, &mut s)?);
         let out = Analysis::measure_ordered(cert, d, n, edges, keep, perm, &mut s)?;
         let used = s.high_water();
         scratch.absorb(used);

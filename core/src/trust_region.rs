@@ -158,9 +158,9 @@ pub struct RtrResult {
 ///
 /// Five is what the iteration needs at once: the gradient, the step eta, and tCG's residual,
 /// direction and H direction. H eta is not stored: the model needs only <eta, H eta>, which tCG
-/// updates from its scalars (one inner product <eta, H delta> per product). tCG's preconditioned residual z lives in the H direction
-/// buffer: z is made after H delta has updated eta, H eta and the residual, and is dead once the
-/// next direction is formed, before the next H delta. The candidate point and its Y Q~ reuse
+/// updates from its scalars (one inner product <eta, H delta> per product). tCG's preconditioned
+/// residual z lives in the H direction buffer: z is made after H delta has updated eta and the
+/// residual, and is dead once the next direction is formed, before the next H delta. The candidate point and its Y Q~ reuse
 /// tCG's residual and direction once tCG has returned, and the preconditioned gradient of the
 /// stopping test is tCG's first preconditioned residual.
 pub struct RtrScratch<'a> {

@@ -2,7 +2,8 @@
 //! connection Laplacian part directly, the translational part through the cached factor of the
 //! pinned translational Laplacian), Pi (38b), and the objective (11) of poses.
 
-use super::factor::{worse, Analysis, Factor};
+use super::analysis::Analysis;
+use super::factor::{worse, Factor};
 use super::laplacian::{connection_laplacian_product, fill_translational};
 use super::pattern::Kind;
 use super::{MatrixError, PIN};

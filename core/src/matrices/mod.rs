@@ -9,6 +9,7 @@
 //! from the measurements directly, the translational part T~^T Omega^1/2 Pi Omega^1/2 T~ (23c) with Pi
 //! from the cached factor (38b): two passes over the edges around one multi-RHS sparse solve.
 
+mod analysis;
 mod certificate_matrix;
 mod data;
 mod factor;
@@ -17,12 +18,13 @@ mod incidence;
 mod laplacian;
 mod pattern;
 
+pub use analysis::Analysis;
 pub use certificate_matrix::{
     fill_certificate, fill_certificate_abs_terms, fill_certificate_eps,
     fill_certificate_with_errors, CertificateData,
 };
 pub use data::{objective, DataMatrices};
-pub use factor::{worse, Analysis, Factor, FactorSizes, RowFloors};
+pub use factor::{worse, Factor, FactorSizes, RowFloors};
 pub use incidence::{
     omega_diagonal, reduced_incidence, reduced_incidence_req, t_tilde, t_tilde_req,
 };

@@ -235,20 +235,13 @@ pub(super) fn best_bound(
     // arithmetic, but the certificate proves the dual bound for the Lambda it was assembled
     // with, and F(Y) evaluated in floating point can be off by far more than the floor when the
     // data's magnitudes cancel (a fuzzed graph gave F(Y) = 4.7e17 above a cost of 72.8).
-    let lower_bound = dual_value_below(cert.data.lambda, d, n, bound.1 * dn, bound.3, dn);
+    let lower_bound = dual_value_below(&cert.data, bound.1 * dn, bound.3);
     // The rigorous bound by norms, and, once the bound closes the gap (the verification ends
     // there), by the factorization with the translational floor subtracted: the larger is kept.
-    let mut rigorous = dual_value_below(cert.data.lambda, d, n, bound.2 * dn, bound.3, dn);
+    let mut rigorous = dual_value_below(&cert.data, bound.2 * dn, bound.3);
     if cost - lower_bound <= allowed && opts.rigorous_tries > 0 {
         if let Some((eta_r, rows)) = rigorous_shift(cert, opts, bound.3, bound.4, rigorous_tests)? {
-            rigorous = rigorous.max(dual_value_below(
-                cert.data.lambda,
-                d,
-                n,
-                rows.rot_sum,
-                eta_r,
-                dn,
-            ));
+            rigorous = rigorous.max(dual_value_below(&cert.data, rows.rot_sum, eta_r));
         }
     }
     // No true lower bound exceeds the cost of a feasible estimate. One that does shows that an
@@ -282,7 +275,6 @@ pub(super) fn best_bound(
 /// 3D graphs this residual costs several factorizations, so it is not the first try), which is
 /// usually far smaller, and the tests start again at eta. A test fails when the Schur complement
 /// amplifies eps beyond the shift, which grows with the translations' extent.
-#[allow(clippy::too_many_arguments)]
 fn rigorous_shift(
     cert: &mut Certificate<'_, '_>,
     opts: &Options,
@@ -335,7 +327,9 @@ fn rigorous_shift(
 /// bound on the trace of the Lambda it was assembled with). The trace is summed in double-double
 /// (error below (dn u)^2 sum |Lambda_ii|); the margin of 4u on the magnitudes covers the shift's
 /// product and the three roundings after it.
-fn dual_value_below(lambda: &[f64], d: usize, n: usize, floor: f64, eta: f64, dn: f64) -> f64 {
+fn dual_value_below(data: &CertificateData<'_>, floor: f64, eta: f64) -> f64 {
+    let CertificateData { d, n, lambda, .. } = *data;
+    let dn = (d * n) as f64;
     let (mut hi, mut lo, mut abs) = (0.0f64, 0.0f64, 0.0f64);
     for k in 0..n {
         for a in 0..d {

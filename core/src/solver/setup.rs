@@ -90,14 +90,16 @@ impl<'a, 'g> Persistent<'a, 'g> {
         let cert = if opts.hold_certificate_analysis {
             CertificateAnalysis::Held(analyse(Kind::Certificate, 2, arena)?)
         } else {
-            let start = arena.in_use();
-            let perm = arena.idx(kind_dim(Kind::Certificate, d, n))?;
-            // In a scope of its own: the arena's mark may hold an earlier, higher peak.
-            let mut s = arena.scope();
-            Analysis::order(Kind::Certificate, d, n, edges, perm, &mut s)?;
-            let peak = s.high_water();
-            arena.absorb(peak);
-            order = peak.minus(start);
+            let dim = kind_dim(Kind::Certificate, d, n);
+            let perm = arena.idx(dim)?;
+            order = Req::idx(dim).and(Analysis::order(
+                Kind::Certificate,
+                d,
+                n,
+                edges,
+                perm,
+                arena,
+            )?);
             CertificateAnalysis::Order(perm)
         };
         // Not held: measured once here in a scope, as the verifications will make it.

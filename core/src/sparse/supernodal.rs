@@ -141,21 +141,22 @@ impl NumericCholesky<'_> {
                 let (lo, hi) = store.split_at_mut(pj);
                 let (hi, dv) = hi.split_at_mut(nnz_l - pj);
                 let col_j = &mut hi[..lenj];
-                let mut scaled = |c: usize| {
+                let mut scaled = |c: usize| -> Result<(&[f64], f64), SparseError> {
                     let pc = lp[c] as usize;
                     let ljc = lo[pc + (j - c - 1)];
                     let s = ljc * dv[c];
                     dj -= ljc * s;
-                    (lo.get(pc + (j - c)..).unwrap_or(&[]), s)
+                    let col = lo.get(pc + (j - c)..pc + (j - c) + lenj);
+                    Ok((col.ok_or(SparseError::Internal)?, s))
                 };
                 let mut c = f;
                 while lenj >= FUSE_MIN && c + 4 <= j {
-                    let q = [scaled(c), scaled(c + 1), scaled(c + 2), scaled(c + 3)];
+                    let q = [scaled(c)?, scaled(c + 1)?, scaled(c + 2)?, scaled(c + 3)?];
                     add_scaled4(col_j, q, -1.0);
                     c += 4;
                 }
                 for c in c..j {
-                    let (col, s) = scaled(c);
+                    let (col, s) = scaled(c)?;
                     for (x, &v) in col_j.iter_mut().zip(col) {
                         *x -= s * v;
                     }

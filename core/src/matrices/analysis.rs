@@ -1,0 +1,255 @@
+//! The symbolic analysis of one of the three matrices (pattern -> order -> elimination tree -> L's
+//! pattern), made once and held, from which each phase carves its numeric [`Factor`].
+
+use super::factor::{Factor, FactorSizes};
+use super::pattern::{build_pattern, kind_dim, Kind};
+use super::MatrixError;
+use crate::graph::Edge;
+use crate::sparse::{Kept, Ordering, SparseError, SymbolicCholesky, SymbolicSlots, SymbolicTree};
+use crate::workspace::{Arena, Req};
+
+/// The symbolic analysis of one of the three matrices, kept for the whole solve: indices only
+/// (ordering, the permuted pattern C, elimination tree, L's column pointers). A's own pattern is
+/// built in a scope and released (when C's pattern is kept, once more before, to count its
+/// entries). The
+/// numeric factor is carved per phase from the analysis ([`Analysis::factor`]) and filled in place.
+#[derive(Clone, Copy, Debug)]
+pub struct Analysis<'a> {
+    /// Which matrix.
+    pub kind: Kind,
+    /// The analysis.
+    pub symbolic: SymbolicCholesky<'a>,
+}
+
+impl<'a> Analysis<'a> {
+    /// Analyse the pattern of `kind` (AMD ordering); only the analysis stays in `arena`. It
+    /// keeps C's pattern only when `keep_pattern` (a factor that keeps a copy of A needs it);
+    /// otherwise the pattern is built twice in scratch, for the tree and for L's rows.
+    pub fn new(
+        kind: Kind,
+        d: usize,
+        n: usize,
+        edges: &[Edge],
+        keep_pattern: bool,
+        arena: &mut Arena<'a>,
+    ) -> Result<Self, MatrixError> {
+        Self::new_in(kind, d, n, edges, keep_pattern, None, arena)
+    }
+
+    /// [`Self::new`] in the order `perm` (from [`Self::order`]), which the analysis borrows: no
+    /// AMD run, and n indices fewer kept.
+    pub fn new_ordered(
+        kind: Kind,
+        d: usize,
+        n: usize,
+        edges: &[Edge],
+        keep_pattern: bool,
+        perm: &'a [u32],
+        arena: &mut Arena<'a>,
+    ) -> Result<Self, MatrixError> {
+        Self::new_in(kind, d, n, edges, keep_pattern, Some(perm), arena)
+    }
+
+    fn new_in(
+        kind: Kind,
+        d: usize,
+        n: usize,
+        edges: &[Edge],
+        keep_pattern: bool,
+        perm: Option<&'a [u32]>,
+        arena: &mut Arena<'a>,
+    ) -> Result<Self, MatrixError> {
+        let tree = Self::tree(kind, d, n, edges, keep_pattern, perm, arena)?;
+        let rows = arena.idx(tree.rows_len())?;
+        let symbolic = {
+            let mut s = arena.scope();
+            let pattern = build_pattern(kind, d, n, edges, &mut s)?;
+            let sym = tree.finish(pattern.with_values(&[]), rows, &mut s);
+            let peak = s.high_water();
+            arena.absorb(peak);
+            sym?
+        };
+        Ok(Analysis { kind, symbolic })
+    }
+
+    /// What [`Analysis::new`] would keep in `arena` and its high-water mark there (above what
+    /// was in use), and the sizes, without keeping anything: L's rows are walked, not written, so
+    /// a plan's scratch needs no room for them.
+    pub fn measure(
+        kind: Kind,
+        d: usize,
+        n: usize,
+        edges: &[Edge],
+        keep_pattern: bool,
+        arena: &mut Arena<'_>,
+    ) -> Result<(FactorSizes, Req, Req), MatrixError> {
+        Self::measure_in(kind, d, n, edges, keep_pattern, None, arena)
+    }
+
+    /// [`Self::measure`] for [`Self::new_ordered`] in the order `perm`.
+    pub fn measure_ordered(
+        kind: Kind,
+        d: usize,
+        n: usize,
+        edges: &[Edge],
+        keep_pattern: bool,
+        perm: &[u32],
+        arena: &mut Arena<'_>,
+    ) -> Result<(FactorSizes, Req, Req), MatrixError> {
+        Self::measure_in(kind, d, n, edges, keep_pattern, Some(perm), arena)
+    }
+
+    fn measure_in(
+        kind: Kind,
+        d: usize,
+        n: usize,
+        edges: &[Edge],
+        keep_pattern: bool,
+        perm: Option<&[u32]>,
+        arena: &mut Arena<'_>,
+    ) -> Result<(FactorSizes, Req, Req), MatrixError> {
+        let mut s = arena.scope();
+        let start = s.in_use();
+        let tree = Self::tree(kind, d, n, edges, keep_pattern, perm, &mut s)?;
+        let before_rows = s.in_use();
+        let rows = Req::idx(tree.rows_len());
+        let mut peak = s.high_water();
+        {
+            let mut s2 = s.scope();
+            let pattern = build_pattern(kind, d, n, edges, &mut s2)?;
+            tree.dry_finish(pattern.with_values(&[]), &mut s2)?;
+            let above = s2.high_water().minus(before_rows);
+            peak = peak.or(before_rows.and(rows).and(above));
+        }
+        let sizes = FactorSizes {
+            dim: kind_dim(kind, d, n),
+            nnz_a: tree.nnz_a(),
+            nnz_l: tree.nnz_l(),
+        };
+        let kept = before_rows.minus(start).and(rows);
+        let peak = peak.minus(start);
+        let used = s.high_water();
+        arena.absorb(used);
+        Ok((sizes, kept, peak))
+    }
+
+    /// The AMD order of `kind`'s pattern into `perm` (its order, [`kind_dim`]), for
+    /// [`Self::new_ordered`]; the pattern and the ordering's scratch are built in a scope of
+    /// `arena` and released. The same order as [`Self::new`]'s. Returns that scope's high-water
+    /// mark above what was in use.
+    pub fn order(
+        kind: Kind,
+        d: usize,
+        n: usize,
+        edges: &[Edge],
+        perm: &mut [u32],
+        arena: &mut Arena<'_>,
+    ) -> Result<Req, MatrixError> {
+        let mut s = arena.scope();
+        let start = s.in_use();
+        let pattern = build_pattern(kind, d, n, edges, &mut s)?;
+        let out = crate::sparse::amd::order(&pattern.with_values(&[]), perm, &mut s);
+        let peak = s.high_water();
+        arena.absorb(peak);
+        out.map_err(MatrixError::Sparse)?;
+        Ok(peak.minus(start))
+    }
+
+    /// The order (AMD, or `perm` lent), tree and L's column pointers of `kind`
+    /// ([`SymbolicSlots::analyze`]), kept in `arena`; A's pattern is built in a scope (and, for a
+    /// kept pattern, once before to count its entries).
+    fn tree<'b>(
+        kind: Kind,
+        d: usize,
+        n: usize,
+        edges: &[Edge],
+        keep_pattern: bool,
+        perm: Option<&'b [u32]>,
+        arena: &mut Arena<'b>,
+    ) -> Result<SymbolicTree<'b>, MatrixError> {
+        // Only a kept pattern is sized by A's entries: count them first (a compact analysis's
+        // slots do not depend on them, and it takes them from the pattern it analyses).
+        let nnz = if keep_pattern {
+            let mut s = arena.scope();
+            let nnz = build_pattern(kind, d, n, edges, &mut s)?.nnz();
+            let peak = s.high_water();
+            arena.absorb(peak);
+            nnz
+        } else {
+            0
+        };
+        let dim = kind_dim(kind, d, n);
+        let kept = if keep_pattern {
+            Kept::Pattern
+        } else {
+            Kept::Compact
+        };
+        let (slots, ordering) = match perm {
+            Some(p) => (
+                SymbolicSlots::carve_lent(dim, nnz, kept, p, arena)?,
+                Ordering::Given(p),
+            ),
+            None => (SymbolicSlots::carve(dim, nnz, kept, arena)?, Ordering::Amd),
+        };
+        let mut s = arena.scope();
+        let pattern = build_pattern(kind, d, n, edges, &mut s)?;
+        let tree = slots.analyze(pattern.with_values(&[]), ordering, &mut s);
+        let peak = s.high_water();
+        arena.absorb(peak);
+        Ok(tree?)
+    }
+
+    /// What [`Analysis::new`] keeps, for an analysis of order `dim` with `nnz_a` entries of A
+    /// and `nnz_l` of L.
+    pub fn kept_req(dim: usize, nnz_a: usize, nnz_l: usize, keep_pattern: bool) -> Req {
+        let kept = if keep_pattern {
+            Kept::Pattern
+        } else {
+            Kept::Compact
+        };
+        SymbolicCholesky::persistent_req_of(dim, nnz_a, kept).and(Req::idx(nnz_l))
+    }
+
+    /// Memory of [`Analysis::factor`] with `max_rhs` right-hand sides (`n` poses).
+    pub fn factor_req(&self, max_rhs: usize, n: usize) -> Req {
+        Factor::req(&self.symbolic, max_rhs, n, false)
+    }
+
+    /// A numeric factor of this analysis with solve scratch for `max_rhs` right-hand sides.
+    pub fn factor<'b>(
+        &self,
+        max_rhs: usize,
+        n: usize,
+        arena: &mut Arena<'b>,
+    ) -> Result<Factor<'b>, SparseError>
+    where
+        'a: 'b,
+    {
+        self.factor_with(max_rhs, n, false, arena)
+    }
+
+    /// [`Self::factor`], keeping a copy of A when `keep_a` (the a posteriori residual of
+    /// [`Factor::backward_error_bound`] needs it; without it the a priori bound is used).
+    /// `max_rhs` 0 makes a factor that never solves (its solves are errors) and keeps no 1 / D.
+    pub fn factor_with<'b>(
+        &self,
+        max_rhs: usize,
+        n: usize,
+        keep_a: bool,
+        arena: &mut Arena<'b>,
+    ) -> Result<Factor<'b>, SparseError>
+    where
+        'a: 'b,
+    {
+        Factor::carve(self.symbolic, max_rhs, n, keep_a, arena)
+    }
+
+    /// Sizes for reports.
+    pub fn sizes(&self) -> FactorSizes {
+        FactorSizes {
+            dim: self.symbolic.n(),
+            nnz_a: self.symbolic.nnz_a(),
+            nnz_l: self.symbolic.nnz_l(),
+        }
+    }
+}
