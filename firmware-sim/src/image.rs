@@ -6,7 +6,7 @@ use sesync_core::graph::id_table_len;
 use sesync_core::plan::Plan;
 use sesync_core::solver::Options;
 use sesync_core::{Edge, Pose};
-use sesync_std::solve::{describe_solve_error, solve_graph};
+use sesync_std::solve::{describe_solve_error, solve_graph_as_firmware};
 
 /// The image's graphs (the same files its `include_bytes!` embeds).
 pub const GRAPHS: [(&str, &[u8]); 3] = [
@@ -41,7 +41,7 @@ pub fn expected() -> Result<(String, Needs), String> {
             .map_err(|e| format!("{name}: {e}"))?;
         let g = loaded.graph();
         let (d, n, m) = (g.d(), g.n(), g.m());
-        let sol = solve_graph(&g, &options(d)).map_err(|e| describe_solve_error(&e))?;
+        let sol = solve_graph_as_firmware(&g, &options(d)).map_err(|e| describe_solve_error(&e))?;
         let words = |r: sesync_core::Req| r.f64s + r.idx.div_ceil(2);
         let scratch = Plan::scratch_req(d, n, m);
         needs.arena_words = needs

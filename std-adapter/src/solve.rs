@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use serde_json::{json, Value};
 use sesync_core::plan::Plan;
-use sesync_core::solver::{solve_timed, Options, Report, SolveError, Status};
+use sesync_core::solver::{solve_ordered, Options, Report, SolveError, Status};
 use sesync_core::trust_region::{Clock, SolveEvent, WorkLimits};
 use sesync_core::{Arena, Edge, Graph, Pose};
 
@@ -43,7 +43,8 @@ pub struct HostSolution {
     pub poses: Vec<Pose>,
     /// The plan the workspace was sized from.
     pub plan: Plan,
-    /// Workspace high-water mark actually used.
+    /// Workspace high-water mark actually used in the arena (the plan's lent orders, held
+    /// outside it, are in [`HostSolution::high_water_bytes`]).
     pub high_water: sesync_core::Req,
     /// Seconds spent planning.
     pub plan_s: f64,
@@ -51,19 +52,52 @@ pub struct HostSolution {
     pub solve_s: f64,
 }
 
-/// The plan of a solve of `graph` with `opts` (exact workspace), from a scratch arena of its own.
-pub fn plan_graph(graph: &Graph<'_>, opts: &Options) -> Result<Plan, SolveError> {
-    plan_with_edges(graph, opts).map(|(plan, _)| plan)
+impl HostSolution {
+    /// Bytes of workspace the solve used: the arena's high-water mark and the lent orders.
+    pub fn high_water_bytes(&self) -> usize {
+        self.high_water.and(self.plan.lent_orders).bytes()
+    }
 }
 
-/// The plan, and the edge scratch it was computed with (the solve reuses it).
-fn plan_with_edges(graph: &Graph<'_>, opts: &Options) -> Result<(Plan, Vec<Edge>), SolveError> {
+/// The plan of a solve of `graph` with `opts` (exact workspace, the orders it lends included),
+/// from a scratch arena of its own.
+pub fn plan_graph(graph: &Graph<'_>, opts: &Options) -> Result<Plan, SolveError> {
+    plan_with_edges(graph, opts, Orders::Lent).map(|(plan, ..)| plan)
+}
+
+/// The plan of core's own solve ([`Plan::compute`]: orders made in the arena), which
+/// [`solve_graph_as_firmware`] and any caller of `sesync_core::solver::solve` allocate.
+pub fn plan_graph_as_firmware(graph: &Graph<'_>, opts: &Options) -> Result<Plan, SolveError> {
+    plan_with_edges(graph, opts, Orders::InArena).map(|(plan, ..)| plan)
+}
+
+/// The plan, the edge scratch it was computed with (the solve reuses it) and, for a connected
+/// graph, the orders it made, which the solve borrows ([`Plan::compute_with_orders`]): no AMD run
+/// in the solve.
+fn plan_with_edges(
+    graph: &Graph<'_>,
+    opts: &Options,
+    where_orders: Orders,
+) -> Result<(Plan, Vec<Edge>, Vec<u32>), SolveError> {
     let scratch_req = Plan::scratch_req(graph.d(), graph.n(), graph.m());
     let mut sf = vec![0.0f64; scratch_req.buffer_len()];
     let mut scratch = Arena::new(&mut sf);
     let mut edge_scratch: Vec<Edge> = graph.edges().to_vec();
-    let plan = Plan::compute(graph, opts, &mut scratch, &mut edge_scratch)?;
-    Ok((plan, edge_scratch))
+    let lend = where_orders == Orders::Lent;
+    let mut orders = vec![
+        0u32;
+        if lend {
+            Plan::orders_len(graph.d(), graph.n())
+        } else {
+            0
+        }
+    ];
+    let plan =
+        Plan::compute_with_orders(graph, opts, &mut scratch, &mut edge_scratch, &mut orders)?;
+    if plan.components != 1 {
+        orders = Vec::new();
+    }
+    Ok((plan, edge_scratch, orders))
 }
 
 /// Plan, allocate exactly, solve; plan larger and solve again only when that fell short for lack of
@@ -109,7 +143,7 @@ pub fn solve_graph_observed(
     opts.validate(graph.d())?;
     let unlimited = opts.limits == WorkLimits::UNLIMITED && opts.memory_limit == usize::MAX;
     if !unlimited {
-        return solve_in_planned(graph, opts, on_event);
+        return solve_in_planned(graph, opts, on_event, Orders::Lent);
     }
     let mut cur = Options {
         r_max: opts.first_rank(graph.d()),
@@ -117,7 +151,7 @@ pub fn solve_graph_observed(
     };
     let (mut plan_s, mut solve_s) = (0.0, 0.0);
     loop {
-        let mut sol = solve_in_planned(graph, &cur, on_event)?;
+        let mut sol = solve_in_planned(graph, &cur, on_event, Orders::Lent)?;
         plan_s += sol.plan_s;
         solve_s += sol.solve_s;
         let ended =
@@ -140,14 +174,34 @@ pub fn solve_graph_observed(
     }
 }
 
+/// Where a host solve's orders live.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Orders {
+    /// Made by the plan and lent to the solve, outside the arena (no AMD run in the solve).
+    Lent,
+    /// Made by the solve in its arena, as on firmware ([`Plan::compute`], `solve_timed`).
+    InArena,
+}
+
+/// [`solve_graph`] exactly as firmware runs it: one plan ([`Plan::compute`]), one solve whose
+/// analyses make their orders in the arena, so `high_water` is what the firmware's arena reaches
+/// (no growth, no retry, no lent orders).
+pub fn solve_graph_as_firmware(
+    graph: &Graph<'_>,
+    opts: &Options,
+) -> Result<HostSolution, SolveError> {
+    solve_in_planned(graph, opts, &mut |_| {}, Orders::InArena)
+}
+
 /// Plan `graph` with `opts`, allocate exactly that workspace, solve.
 fn solve_in_planned(
     graph: &Graph<'_>,
     opts: &Options,
     on_event: &mut dyn FnMut(SolveEvent),
+    where_orders: Orders,
 ) -> Result<HostSolution, SolveError> {
     let t0 = Instant::now();
-    let (plan, mut edge_scratch) = plan_with_edges(graph, opts)?;
+    let (plan, mut edge_scratch, orders) = plan_with_edges(graph, opts, where_orders)?;
     let plan_s = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
     let mut f = vec![0.0f64; plan.total.buffer_len()];
@@ -159,7 +213,7 @@ fn solve_in_planned(
         clock: WallClock::new(),
         on_event,
     };
-    let (report, _count) = solve_timed(
+    let (report, _count) = solve_ordered(
         graph,
         opts,
         &mut arena,
@@ -167,6 +221,7 @@ fn solve_in_planned(
         &mut poses,
         &mut components,
         &mut clock,
+        &orders,
     )?;
     let high_water = arena.high_water();
     Ok(HostSolution {
@@ -250,7 +305,7 @@ pub fn report_json(graph: &Graph<'_>, sol: &HostSolution, read_s: f64) -> Value 
         "rigorous_factorizations": r.counters.rigorous_factorizations,
         "polish_rounds": r.polish_rounds,
         "workspace_bytes": sol.plan.bytes(),
-        "workspace_high_water_bytes": sol.high_water.bytes(),
+        "workspace_high_water_bytes": sol.high_water_bytes(),
         "nnz_l": {
             "translational": r.factors[0].nnz_l,
             "rotational": r.factors[1].nnz_l,
@@ -324,7 +379,7 @@ pub fn summary_text(name: &str, sol: &HostSolution, report: &Value) -> String {
         phase("verify"),
         phase("round"),
         sol.plan.bytes(),
-        sol.high_water.bytes(),
+        sol.high_water_bytes(),
     )
 }
 

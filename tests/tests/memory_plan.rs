@@ -8,7 +8,8 @@ use sesync_core::solver::{
     solve, Initialization, Options, Phase, Preconditioner, Report, SolveError, Status,
 };
 use sesync_core::{Arena, Graph, Pose, Req};
-use sesync_std::solve::plan_graph;
+// Core's solve makes its orders in the arena: the plan it allocates.
+use sesync_std::solve::plan_graph_as_firmware as plan_graph;
 use sesync_std::{read_graph, LoadedGraph, ReadOptions};
 
 fn fixture(name: &str) -> LoadedGraph {
@@ -36,18 +37,19 @@ const FIXTURES: [&str; 4] = [
     "grid2d_s16_lc03.g2o",
 ];
 
+const PRECONDITIONERS: [Preconditioner; 3] = [
+    Preconditioner::RegularizedCholesky,
+    Preconditioner::Jacobi,
+    Preconditioner::Identity,
+];
+
 #[test]
 fn high_water_is_the_plans_peak_for_the_rank_reached() {
-    let preconditioners = [
-        Preconditioner::RegularizedCholesky,
-        Preconditioner::Jacobi,
-        Preconditioner::Identity,
-    ];
     for name in FIXTURES {
         let loaded = fixture(name);
         let g = loaded.graph();
         let d = g.d();
-        for p in preconditioners {
+        for p in PRECONDITIONERS {
             for init in [Initialization::Chordal, Initialization::Random(7)] {
                 for (r0, r_max) in [(d + 1, d + 1), (d + 1, 10), (5, 10)] {
                     // The firmware's memory choices too: no copy of the certificate matrix, its
@@ -320,10 +322,12 @@ fn the_host_workspace_is_the_first_ranks_unless_the_staircase_climbs() {
             let host = solve_graph(&g, &opts).unwrap();
             let case = format!("{name} {init:?}: {:?}", host.report);
             let at_first = single.rank == low.r_max && single.status != Status::MaxRankReached;
+            // The host lends the plan's orders to its solve.
+            let host_plan = |o: &Options| sesync_std::solve::plan_graph(&g, o).unwrap();
             let expected = if at_first {
-                plan_graph(&g, &low).unwrap()
+                host_plan(&low)
             } else {
-                full
+                host_plan(&opts)
             };
             assert_eq!(host.plan.bytes(), expected.bytes(), "{case}");
             climbed += usize::from(!at_first);
@@ -339,4 +343,76 @@ fn the_host_workspace_is_the_first_ranks_unless_the_staircase_climbs() {
     }
     // Both paths were taken.
     assert!(climbed > 0 && climbed < 2 * FIXTURES.len(), "{climbed}");
+}
+
+/// A solve in the plan's lent orders (`Plan::compute_with_orders`, `solve_ordered`: what the host
+/// runs) gives core's solve's results bit for bit, its arena reaches exactly the lent plan's peak,
+/// and the arena holds no order of its own; orders that are not permutations, or of the wrong
+/// length, are errors, not panics.
+#[test]
+fn a_solve_in_the_plans_lent_orders_is_the_same_solve_in_a_smaller_arena() {
+    use sesync_core::solver::{orders_len, solve_ordered};
+    use sesync_core::trust_region::NoClock;
+    for name in FIXTURES {
+        let loaded = fixture(name);
+        let g = loaded.graph();
+        let (d, n) = (g.d(), g.n());
+        for (p, hold) in PRECONDITIONERS.into_iter().zip([true, false, true]) {
+            let opts = Options {
+                preconditioner: p,
+                hold_certificate_analysis: hold,
+                ..Options::default()
+            };
+            let case = format!("{name} {p:?} hold {hold}");
+            let own = plan_graph(&g, &opts).unwrap();
+            let (want, _) = solve_in(&g, &opts, own.total.buffer_len());
+            let want = want.unwrap();
+            let mut sf = vec![0.0; Plan::scratch_req(d, n, g.m()).buffer_len()];
+            let mut orders = vec![0u32; orders_len(d, n)];
+            let lent = Plan::compute_with_orders(
+                &g,
+                &opts,
+                &mut Arena::new(&mut sf),
+                &mut [],
+                &mut orders,
+            )
+            .unwrap();
+            assert_eq!(lent.lent_orders, Req::idx(orders.len()), "{case}");
+            assert!(
+                lent.total.idx < own.total.idx,
+                "{case}: {lent:?} vs {own:?}"
+            );
+            let run = |orders: &[u32]| {
+                let mut f = vec![0.0; lent.total.buffer_len()];
+                let mut arena = Arena::new(&mut f);
+                let mut poses = vec![Pose::identity(d); n];
+                let out = solve_ordered(
+                    &g,
+                    &opts,
+                    &mut arena,
+                    &mut [],
+                    &mut poses,
+                    &mut [],
+                    &mut NoClock,
+                    orders,
+                );
+                (out.map(|(r, _)| r), arena.high_water(), poses)
+            };
+            let (got, hw, _) = run(&orders);
+            let got = got.unwrap();
+            assert_eq!(got.cost.to_bits(), want.cost.to_bits(), "{case}");
+            assert_eq!(
+                got.lower_bound.to_bits(),
+                want.lower_bound.to_bits(),
+                "{case}"
+            );
+            assert_eq!(got.counters, want.counters, "{case}");
+            assert_eq!(Some(hw), lent.expected_high_water(&got), "{case}");
+            // Not permutations, or too short: typed errors.
+            let mut bad = orders.clone();
+            bad[1] = bad[0];
+            assert!(run(&bad).0.is_err(), "{case}");
+            assert!(run(&orders[1..]).0.is_err(), "{case}");
+        }
+    }
 }

@@ -126,16 +126,12 @@ fn disconnected_graph_solves_each_component() {
     let g = Graph::new(3, n, &edges, &[], &[]).unwrap();
     let sol = solve_graph(&g, &Options::default()).expect("solve");
     assert_eq!(sol.plan.components, 2);
-    let sa = solve_graph(
-        &Graph::new(3, a.n, &a.edges, &[], &[]).unwrap(),
-        &Options::default(),
-    )
-    .unwrap();
-    let sb = solve_graph(
-        &Graph::new(3, b.n, &b.edges, &[], &[]).unwrap(),
-        &Options::default(),
-    )
-    .unwrap();
+    let (ga, gb) = (
+        Graph::new(3, a.n, &a.edges, &[], &[]).unwrap(),
+        Graph::new(3, b.n, &b.edges, &[], &[]).unwrap(),
+    );
+    let sa = solve_graph(&ga, &Options::default()).unwrap();
+    let sb = solve_graph(&gb, &Options::default()).unwrap();
     let (ra, rb) = (sa.report, sb.report);
     let r = sol.report;
     assert!(r.certified);
@@ -145,12 +141,13 @@ fn disconnected_graph_solves_each_component() {
     assert!(sol.components.iter().all(|c| c.certified));
     assert!(sol.high_water.bytes() <= sol.plan.bytes());
     // Exact: the components run one after the other in the same memory, after the bookkeeping
-    // (parent, label, local numbering, members: 4 n indices), each to its own plan's peak.
-    let peak = |s: &sesync_std::solve::HostSolution| {
-        let fp = s.plan.footprint;
+    // (parent, label, local numbering, members: 4 n indices), each to its own plan's peak (the
+    // plan with the orders in the arena: a component's solve makes its own).
+    let peak = |s: &sesync_std::solve::HostSolution, g: &Graph<'_>| {
+        let plan = sesync_std::solve::plan_graph_as_firmware(g, &Options::default()).unwrap();
         let esc = s.report.final_escape;
-        fp.peak(s.report.max_rank, s.report.rank, esc)
+        plan.footprint.peak(s.report.max_rank, s.report.rank, esc)
     };
-    let want = sesync_core::Req::idx(4 * n).and(peak(&sa).or(peak(&sb)));
+    let want = sesync_core::Req::idx(4 * n).and(peak(&sa, &ga).or(peak(&sb, &gb)));
     assert_eq!(sol.high_water.bytes(), want.bytes());
 }

@@ -1,6 +1,7 @@
 //! Disconnected graphs: every connected component is solved on its own (each with its own gauge)
 //! and the reports are combined.
 
+use super::setup::Orders;
 use super::Options;
 use super::{solve_connected_into, Report, SolveError, Status, Timings};
 use crate::error::{Buffer, GraphError};
@@ -32,6 +33,7 @@ pub fn solve(
 }
 
 /// [`solve`] with a clock for phase timings.
+#[inline]
 pub fn solve_timed(
     graph: &Graph<'_>,
     opts: &Options,
@@ -40,6 +42,34 @@ pub fn solve_timed(
     poses: &mut [Pose],
     component_reports: &mut [Report],
     clock: &mut dyn Clock,
+) -> Result<(Report, usize), SolveError> {
+    solve_ordered(
+        graph,
+        opts,
+        arena,
+        edge_scratch,
+        poses,
+        component_reports,
+        clock,
+        &[],
+    )
+}
+
+/// [`solve_timed`] in the orders of the three matrices that the plan made
+/// ([`crate::plan::Plan::compute_with_orders`]; empty: none): a connected graph's analyses then
+/// make no ordering run (a disconnected graph's components order their own). Orders of the
+/// wrong length, or that are not permutations, are an error; any permutations give a correct
+/// solve, but only the plan's give its sizes and its result bit for bit.
+#[allow(clippy::too_many_arguments)]
+pub fn solve_ordered(
+    graph: &Graph<'_>,
+    opts: &Options,
+    arena: &mut Arena<'_>,
+    edge_scratch: &mut [Edge],
+    poses: &mut [Pose],
+    component_reports: &mut [Report],
+    clock: &mut dyn Clock,
+    orders: &[u32],
 ) -> Result<(Report, usize), SolveError> {
     let n = graph.n();
     if poses.len() < n {
@@ -53,7 +83,8 @@ pub fn solve_timed(
     let label = scope.idx(n)?;
     let count = connected_components(graph, parent, label).map_err(SolveError::Graph)?;
     let result = if count == 1 {
-        let rep = solve_connected_into(graph, opts, &mut scope, poses, None, clock)?;
+        let orders = Orders::split(graph.d(), n, orders)?;
+        let rep = solve_connected_into(graph, opts, &mut scope, poses, None, clock, orders)?;
         if let Some(slot) = component_reports.first_mut() {
             *slot = rep;
         }
@@ -117,8 +148,15 @@ fn solve_components(
         }
         let sub = Graph::new(d, nc, &edge_scratch[..mc], &[], &[]).map_err(SolveError::Graph)?;
         let mut scope = arena.scope();
-        let rep =
-            solve_connected_into(&sub, &left, &mut scope, poses, Some(&members[..nc]), clock)?;
+        let rep = solve_connected_into(
+            &sub,
+            &left,
+            &mut scope,
+            poses,
+            Some(&members[..nc]),
+            clock,
+            None,
+        )?;
         let used = rep.counters;
         let l = &mut left.limits;
         l.rtr_iterations = l.rtr_iterations.saturating_sub(used.rtr_iterations);

@@ -33,11 +33,12 @@ mod report;
 mod setup;
 mod verify;
 
-pub use components::{solve, solve_timed};
+pub use components::{solve, solve_ordered, solve_timed};
 pub use error::SolveError;
 pub use memory::{Footprint, Phase};
 pub use options::{Initialization, Options, Preconditioner};
 pub use report::{Report, Status, Timings};
+pub use setup::orders_len;
 
 use crate::graph::{Graph, Pose};
 use crate::staircase::{riemannian_staircase, StairEnd};
@@ -55,24 +56,25 @@ pub fn solve_connected(
     arena: &mut Arena<'_>,
     poses: &mut [Pose],
 ) -> Result<Report, SolveError> {
-    solve_connected_into(graph, opts, arena, poses, None, &mut NoClock)
+    solve_connected_into(graph, opts, arena, poses, None, &mut NoClock, None)
 }
 
 /// As [`solve_connected`], writing pose k to `poses[map[k]]` when a map is given.
-fn solve_connected_into(
+fn solve_connected_into<'a>(
     graph: &Graph<'_>,
     opts: &Options,
-    arena: &mut Arena<'_>,
+    arena: &mut Arena<'a>,
     poses: &mut [Pose],
     map: Option<&[u32]>,
     clock: &mut dyn Clock,
+    orders: Option<setup::Orders<'a>>,
 ) -> Result<Report, SolveError> {
     let t_start = clock.micros();
     let (d, n) = (graph.d(), graph.n());
     opts.validate(d)?;
     check_output(n, poses.len(), map)?;
     // Construct: analyses, the largest rank that fits, data matrices, Y.
-    let mut p = Persistent::new(graph, opts, arena)?;
+    let mut p = Persistent::new(graph, opts, arena, orders)?;
     let factors = p.factor_sizes();
     // Initialize: Y0, the amplification bound, the preconditioner's regularization.
     let init = p.initialize(opts, arena)?;

@@ -127,7 +127,7 @@ fn main() {
             r.rank,
             r.counters.rtr_iterations,
             r.counters.hvps,
-            sol.high_water.bytes(),
+            sol.high_water_bytes(),
             r.cost,
             r.relative_gap,
             status_name(r.status)
