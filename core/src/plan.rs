@@ -9,7 +9,8 @@
 use crate::error::{Buffer, GraphError};
 use crate::graph::{connected_components, extract_component, Edge, Graph};
 use crate::matrices::{kind_dim, pattern_bound, pattern_req, Analysis, FactorSizes, Kind};
-use crate::solver::{Footprint, Options, Phase, Preconditioner, Report, SolveError};
+use crate::solver::{Footprint, HeldAnalyses, Options, Phase, Report, SolveError};
+use crate::sparse::SparseError;
 use crate::sparse::SymbolicCholesky;
 use crate::workspace::{Arena, OutOfMemory, Req};
 
@@ -54,15 +55,15 @@ pub struct Plan {
     pub by_rank: [Req; crate::dense::MAX_SMALL + 1],
     /// Edge scratch the caller must pass (0 for a connected graph).
     pub edge_scratch: usize,
-    /// The orders lent to the solve from outside the arena ([`Plan::compute_with_orders`]):
-    /// the analyses borrow them instead of storing their own, so the arena is that much smaller.
-    pub lent_orders: Req,
+    /// What the solve borrows from outside the arena ([`Plan::compute_lent`]): the orders and the
+    /// held analyses, which then take no room in `total` (empty otherwise).
+    pub lent: Req,
 }
 
 impl Plan {
-    /// Total bytes of workspace (f64 and index parts): the arena and the lent orders.
+    /// Total bytes of workspace (f64 and index parts): the arena and what the solve borrows.
     pub fn bytes(&self) -> usize {
-        self.total.and(self.lent_orders).bytes()
+        self.total.and(self.lent).bytes()
     }
 
     /// The high-water mark a solve of a connected graph reaches, from its report: the plan's peak
@@ -111,36 +112,7 @@ impl Plan {
         scratch: &mut Arena<'_>,
         edge_scratch: &mut [Edge],
     ) -> Result<Plan, SolveError> {
-        Self::compute_with_orders(graph, opts, scratch, edge_scratch, &mut [])
-    }
-
-    /// Entries of the orders [`Plan::compute_with_orders`] writes for a connected graph of n
-    /// poses: translational (n), rotational (d n) and certificate ((d + 1) n), in that order.
-    pub fn orders_len(d: usize, n: usize) -> usize {
-        crate::solver::orders_len(d, n)
-    }
-
-    /// [`Plan::compute`], also writing the AMD orders of the three matrices of a connected graph
-    /// into `orders` ([`Plan::orders_len`] entries; empty: none), for a solve that borrows them
-    /// ([`crate::solver::solve_ordered`]): its analyses make no ordering run and store no order
-    /// of their own, so `total` (the arena) is smaller by what `lent_orders` holds outside it.
-    /// A disconnected graph's components order their own, so no orders are written for it and
-    /// its plan is [`Plan::compute`]'s (`lent_orders` empty).
-    pub fn compute_with_orders(
-        graph: &Graph<'_>,
-        opts: &Options,
-        scratch: &mut Arena<'_>,
-        edge_scratch: &mut [Edge],
-        orders: &mut [u32],
-    ) -> Result<Plan, SolveError> {
         let (d, n, m) = (graph.d(), graph.n(), graph.m());
-        if !orders.is_empty() && orders.len() != Self::orders_len(d, n) {
-            return Err(SolveError::OutOfMemory(OutOfMemory {
-                buffer: Buffer::Output,
-                requested: Self::orders_len(d, n),
-                available: orders.len(),
-            }));
-        }
         opts.validate(d)?;
         let mut s = scratch.scope();
         let parent = s.idx(n)?;
@@ -171,8 +143,7 @@ impl Plan {
         };
         if count == 1 {
             plan.bookkeeping = Req::idx(2 * n);
-            add(plan_connected(d, n, graph.edges(), opts, orders, &mut s)?);
-            plan.lent_orders = Req::idx(orders.len());
+            add(plan_connected(d, n, graph.edges(), opts, &mut s)?);
         } else {
             if edge_scratch.len() < m {
                 return Err(SolveError::OutOfMemory(OutOfMemory {
@@ -189,38 +160,116 @@ impl Plan {
                 let (nc, mc) = extract_component(graph, label, c, local, members, edge_scratch)
                     .map_err(SolveError::Graph)?;
                 if mc > 0 {
-                    let edges = &edge_scratch[..mc];
-                    add(plan_connected(d, nc, edges, opts, &mut [], &mut s)?);
+                    add(plan_connected(d, nc, &edge_scratch[..mc], opts, &mut s)?);
                 }
             }
         }
         let fp = worst.ok_or(SolveError::Graph(GraphError::Empty))?;
-        for slot in by_rank.iter_mut().filter(|r| **r != Req::EMPTY) {
-            *slot = plan.bookkeeping.and(*slot);
-        }
-        plan.by_rank = by_rank;
-        plan.total = by_rank[opts.r_max];
-        plan.footprint = fp;
-        plan.peak_phase = fp.peak_phase(opts.r_max);
-        plan.factors = core::array::from_fn(|k| FactorPlan {
-            sizes: fp.factors[k],
-            analysis: fp.kept[k],
-            numeric: fp.factor_req(k, 1),
-        });
+        plan.finish(fp, by_rank, opts);
         let used = s.high_water();
         scratch.absorb(used);
         Ok(plan)
     }
+
+    /// The plan of a solve of connected `graph` with `opts` that borrows `lent` (made for them:
+    /// [`PendingAnalyses`](crate::solver::PendingAnalyses)): the arena holds no analysis the solve holds and no order, and
+    /// `lent` counts `orders` (the caller's buffer of [`Plan::orders_len`]) and the analyses.
+    /// Only the analyses a solve does not hold are made here, in `scratch`, to be measured.
+    pub fn compute_lent(
+        graph: &Graph<'_>,
+        opts: &Options,
+        lent: &HeldAnalyses<'_>,
+        scratch: &mut Arena<'_>,
+    ) -> Result<Plan, SolveError> {
+        let (d, n, m) = (graph.d(), graph.n(), graph.m());
+        opts.validate(d)?;
+        lent.check(graph, opts)?;
+        let edges = graph.edges();
+        {
+            let mut s = scratch.scope();
+            let (parent, label) = (s.idx(n)?, s.idx(n)?);
+            let count = connected_components(graph, parent, label).map_err(SolveError::Graph)?;
+            if count != 1 {
+                return Err(SolveError::BadOptions(
+                    "lent analyses: the graph is not connected",
+                ));
+            }
+        }
+        let mut kept = [Req::EMPTY; 3];
+        let mut peaks = [Req::EMPTY; 3];
+        let [t, r, c] = lent.sizes();
+        let mut sizes = [FactorSizes::default(); 3];
+        sizes[0] = t.ok_or(SolveError::Sparse(SparseError::Internal))?;
+        let rot = Kind::Rotational;
+        (sizes[1], kept[1], peaks[1]) = match r {
+            Some(sz) => (sz, Req::EMPTY, Req::EMPTY),
+            // Not held: made in the chordal initialization's scope, in AMD's order.
+            None => Analysis::measure(rot, d, n, edges, opts.keeps_pattern(rot), scratch)?,
+        };
+        let cert = Kind::Certificate;
+        (sizes[2], kept[2], peaks[2]) = match c {
+            Some(sz) => (sz, Req::EMPTY, Req::EMPTY),
+            // Not held: made per verification, in the lent order.
+            None => {
+                let keep = opts.keeps_pattern(cert);
+                let perm = lent.cert_order();
+                Analysis::measure_ordered(cert, d, n, edges, keep, perm, scratch)?
+            }
+        };
+        let fp = Footprint::new(d, n, opts, sizes, kept, peaks, Req::EMPTY).lending(true);
+        let mut plan = Plan {
+            d,
+            n,
+            m,
+            components: 1,
+            r_max: opts.r_max,
+            bookkeeping: Req::idx(2 * n),
+            lent: Req::idx(Self::orders_len(d, n)).and(lent.kept()),
+            ..Plan::default()
+        };
+        let mut by_rank = [Req::EMPTY; crate::dense::MAX_SMALL + 1];
+        for (r, slot) in by_rank.iter_mut().enumerate() {
+            if (opts.first_rank(d)..=opts.r_max).contains(&r) {
+                *slot = fp.total(r);
+            }
+        }
+        plan.finish(fp, by_rank, opts);
+        Ok(plan)
+    }
+
+    /// Entries of the orders a connected graph of n poses lends ([`crate::solver::PendingAnalyses::begin`]).
+    pub fn orders_len(d: usize, n: usize) -> usize {
+        crate::solver::orders_len(d, n)
+    }
+
+    /// The totals by rank (bookkeeping added), the largest component's footprint and factors.
+    fn finish(
+        &mut self,
+        fp: Footprint,
+        mut by_rank: [Req; crate::dense::MAX_SMALL + 1],
+        opts: &Options,
+    ) {
+        for slot in by_rank.iter_mut().filter(|r| **r != Req::EMPTY) {
+            *slot = self.bookkeeping.and(*slot);
+        }
+        self.by_rank = by_rank;
+        self.total = by_rank[opts.r_max];
+        self.footprint = fp;
+        self.peak_phase = fp.peak_phase(opts.r_max);
+        self.factors = core::array::from_fn(|k| FactorPlan {
+            sizes: fp.factors[k],
+            analysis: fp.kept[k],
+            numeric: fp.factor_req(k, 1),
+        });
+    }
 }
 
-/// Run the three analyses of one connected graph in scratch, one at a time, and measure them;
-/// their orders go to `orders` unless it is empty ([`Plan::orders_len`]).
+/// Run the three analyses of one connected graph in scratch, one at a time, and measure them.
 fn plan_connected(
     d: usize,
     n: usize,
     edges: &[Edge],
     opts: &Options,
-    orders: &mut [u32],
     scratch: &mut Arena<'_>,
 ) -> Result<Footprint, SolveError> {
     if n == 0 {
@@ -229,36 +278,15 @@ fn plan_connected(
     let mut kept = [Req::EMPTY; 3];
     let mut peaks = [Req::EMPTY; 3];
     let mut sizes = [FactorSizes::default(); 3];
-    let lend = !orders.is_empty();
-    let (mut outs, mut rest) = ([&mut [][..], &mut [][..]], orders);
-    for (k, kind) in [Kind::Translational, Kind::Rotational]
-        .into_iter()
-        .enumerate()
-    {
-        let (out, tail) = rest.split_at_mut(if lend { kind_dim(kind, d, n) } else { 0 });
-        (outs[k], rest) = (out, tail);
-    }
-    let [t_out, r_out] = outs;
-    let held = [
-        true,
-        opts.preconditioner == Preconditioner::RegularizedCholesky,
-    ];
     let kinds = [Kind::Translational, Kind::Rotational];
-    for (k, (kind, out)) in kinds.into_iter().zip([t_out, r_out]).enumerate() {
+    for (k, kind) in kinds.into_iter().enumerate() {
         // Each analysis alone, measured without keeping it (L's rows are walked, not written).
         let keep = opts.keeps_pattern(kind);
-        (sizes[k], kept[k], peaks[k]) = if lend && held[k] {
-            measure_lent(kind, d, n, edges, keep, out, scratch)?
-        } else {
-            Analysis::measure(kind, d, n, edges, keep, scratch)?
-        };
+        (sizes[k], kept[k], peaks[k]) = Analysis::measure(kind, d, n, edges, keep, scratch)?;
     }
     let (cert, keep) = (Kind::Certificate, opts.keeps_pattern(Kind::Certificate));
     let mut order = Req::EMPTY;
-    (sizes[2], kept[2], peaks[2]) = if lend {
-        // Held or not, the analysis borrows the lent order.
-        measure_lent(cert, d, n, edges, keep, rest, scratch)?
-    } else if opts.hold_certificate_analysis {
+    (sizes[2], kept[2], peaks[2]) = if opts.hold_certificate_analysis {
         Analysis::measure(cert, d, n, edges, keep, scratch)?
     } else {
         // Only the order is held: made (and measured) first, then the analysis in it.
@@ -271,20 +299,5 @@ fn plan_connected(
         scratch.absorb(used);
         out
     };
-    Ok(Footprint::new(d, n, opts, sizes, kept, peaks, order).lending_orders(lend))
-}
-
-/// The AMD order of `kind` into `out` (made in `scratch`), then the measure of its analysis in
-/// that order, which the analysis borrows ([`Analysis::new_ordered`]).
-fn measure_lent(
-    kind: Kind,
-    d: usize,
-    n: usize,
-    edges: &[Edge],
-    keep: bool,
-    out: &mut [u32],
-    scratch: &mut Arena<'_>,
-) -> Result<(FactorSizes, Req, Req), crate::matrices::MatrixError> {
-    Analysis::order(kind, d, n, edges, out, scratch)?;
-    Analysis::measure_ordered(kind, d, n, edges, keep, out, scratch)
+    Ok(Footprint::new(d, n, opts, sizes, kept, peaks, order))
 }

@@ -5,8 +5,11 @@
 use std::time::Instant;
 
 use serde_json::{json, Value};
+use sesync_core::graph::connected_components;
 use sesync_core::plan::Plan;
-use sesync_core::solver::{solve_ordered, Options, Report, SolveError, Status};
+use sesync_core::solver::{
+    solve_lent, HeldAnalyses, Options, PendingAnalyses, Report, SolveError, Status,
+};
 use sesync_core::trust_region::{Clock, SolveEvent, WorkLimits};
 use sesync_core::{Arena, Edge, Graph, Pose};
 
@@ -43,8 +46,8 @@ pub struct HostSolution {
     pub poses: Vec<Pose>,
     /// The plan the workspace was sized from.
     pub plan: Plan,
-    /// Workspace high-water mark actually used in the arena (the plan's lent orders, held
-    /// outside it, are in [`HostSolution::high_water_bytes`]).
+    /// Workspace high-water mark actually used in the arena (what the solve borrowed from
+    /// outside it, `plan.lent`, is in [`HostSolution::high_water_bytes`]).
     pub high_water: sesync_core::Req,
     /// Seconds spent planning.
     pub plan_s: f64,
@@ -53,51 +56,86 @@ pub struct HostSolution {
 }
 
 impl HostSolution {
-    /// Bytes of workspace the solve used: the arena's high-water mark and the lent orders.
+    /// Bytes of workspace the solve used: the arena's high-water mark and what it borrowed.
     pub fn high_water_bytes(&self) -> usize {
-        self.high_water.and(self.plan.lent_orders).bytes()
+        self.high_water.and(self.plan.lent).bytes()
     }
 }
 
-/// The plan of a solve of `graph` with `opts` (exact workspace, the orders it lends included),
-/// from a scratch arena of its own.
+/// The plan of a host solve of `graph` with `opts` (exact workspace: the arena and, for a
+/// connected graph, the analyses and orders it borrows), from a scratch arena of its own.
 pub fn plan_graph(graph: &Graph<'_>, opts: &Options) -> Result<Plan, SolveError> {
-    plan_with_edges(graph, opts, Orders::Lent).map(|(plan, ..)| plan)
+    let mut storage = LentStorage::default();
+    planned(graph, opts, Orders::Lent, &mut storage).map(|p| p.plan)
 }
 
-/// The plan of core's own solve ([`Plan::compute`]: orders made in the arena), which
+/// The plan of core's own solve ([`Plan::compute`]: analyses made in the arena), which
 /// [`solve_graph_as_firmware`] and any caller of `sesync_core::solver::solve` allocate.
 pub fn plan_graph_as_firmware(graph: &Graph<'_>, opts: &Options) -> Result<Plan, SolveError> {
-    plan_with_edges(graph, opts, Orders::InArena).map(|(plan, ..)| plan)
+    let mut storage = LentStorage::default();
+    planned(graph, opts, Orders::InArena, &mut storage).map(|p| p.plan)
 }
 
-/// The plan, the edge scratch it was computed with (the solve reuses it) and, for a connected
-/// graph, the orders it made, which the solve borrows ([`Plan::compute_with_orders`]): no AMD run
-/// in the solve.
-fn plan_with_edges(
-    graph: &Graph<'_>,
+/// Host buffers of what a solve borrows: the orders, the analyses' trees and L's rows.
+#[derive(Default)]
+struct LentStorage {
+    orders: Vec<u32>,
+    slots: Vec<f64>,
+    rows: Vec<u32>,
+}
+
+/// A plan, the edge scratch it was computed with (the solve reuses it) and the analyses lent.
+struct Planned<'h> {
+    plan: Plan,
+    edge_scratch: Vec<Edge>,
+    lent: Option<HeldAnalyses<'h>>,
+}
+
+/// Plan a solve. With [`Orders::Lent`] and a connected graph, the held analyses are made here,
+/// once, in `storage` ([`PendingAnalyses`]), and the plan is for a solve that borrows them
+/// ([`Plan::compute_lent`]); otherwise core's plan ([`Plan::compute`]).
+fn planned<'h>(
+    graph: &'h Graph<'_>,
     opts: &Options,
     where_orders: Orders,
-) -> Result<(Plan, Vec<Edge>, Vec<u32>), SolveError> {
-    let scratch_req = Plan::scratch_req(graph.d(), graph.n(), graph.m());
-    let mut sf = vec![0.0f64; scratch_req.buffer_len()];
+    storage: &'h mut LentStorage,
+) -> Result<Planned<'h>, SolveError> {
+    let (d, n, m) = (graph.d(), graph.n(), graph.m());
+    let mut sf = vec![0.0f64; Plan::scratch_req(d, n, m).buffer_len()];
     let mut scratch = Arena::new(&mut sf);
     let mut edge_scratch: Vec<Edge> = graph.edges().to_vec();
-    let lend = where_orders == Orders::Lent;
-    let mut orders = vec![
-        0u32;
-        if lend {
-            Plan::orders_len(graph.d(), graph.n())
-        } else {
-            0
-        }
-    ];
-    let plan =
-        Plan::compute_with_orders(graph, opts, &mut scratch, &mut edge_scratch, &mut orders)?;
-    if plan.components != 1 {
-        orders = Vec::new();
+    if where_orders == Orders::InArena || !connected(graph)? {
+        let plan = Plan::compute(graph, opts, &mut scratch, &mut edge_scratch)?;
+        return Ok(Planned {
+            plan,
+            edge_scratch,
+            lent: None,
+        });
     }
-    Ok((plan, edge_scratch, orders))
+    let LentStorage {
+        orders,
+        slots,
+        rows,
+    } = storage;
+    *orders = vec![0u32; Plan::orders_len(d, n)];
+    *slots = vec![0.0f64; PendingAnalyses::slots_req(graph, opts).buffer_len()];
+    let mut slot_arena = Arena::new(slots);
+    let pending = PendingAnalyses::begin(graph, opts, orders, &mut slot_arena, &mut scratch)?;
+    *rows = vec![0u32; pending.rows_len()];
+    let lent = pending.finish(rows, &mut scratch)?;
+    let plan = Plan::compute_lent(graph, opts, &lent, &mut scratch)?;
+    Ok(Planned {
+        plan,
+        edge_scratch,
+        lent: Some(lent),
+    })
+}
+
+/// Whether `graph` is connected.
+fn connected(graph: &Graph<'_>) -> Result<bool, SolveError> {
+    let (mut parent, mut label) = (vec![0u32; graph.n()], vec![0u32; graph.n()]);
+    let count = connected_components(graph, &mut parent, &mut label).map_err(SolveError::Graph)?;
+    Ok(count == 1)
 }
 
 /// Plan, allocate exactly, solve; plan larger and solve again only when that fell short for lack of
@@ -174,10 +212,11 @@ pub fn solve_graph_observed(
     }
 }
 
-/// Where a host solve's orders live.
+/// Where a host solve's analyses live.
 #[derive(Clone, Copy, PartialEq, Eq)]
 enum Orders {
-    /// Made by the plan and lent to the solve, outside the arena (no AMD run in the solve).
+    /// The held analyses (and their orders) made once by the plan, outside the arena, and lent
+    /// to the solve (for a connected graph; a disconnected one's components make their own).
     Lent,
     /// Made by the solve in its arena, as on firmware ([`Plan::compute`], `solve_timed`).
     InArena,
@@ -201,7 +240,12 @@ fn solve_in_planned(
     where_orders: Orders,
 ) -> Result<HostSolution, SolveError> {
     let t0 = Instant::now();
-    let (plan, mut edge_scratch, orders) = plan_with_edges(graph, opts, where_orders)?;
+    let mut storage = LentStorage::default();
+    let Planned {
+        plan,
+        mut edge_scratch,
+        lent,
+    } = planned(graph, opts, where_orders, &mut storage)?;
     let plan_s = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
     let mut f = vec![0.0f64; plan.total.buffer_len()];
@@ -213,7 +257,7 @@ fn solve_in_planned(
         clock: WallClock::new(),
         on_event,
     };
-    let (report, _count) = solve_ordered(
+    let (report, _count) = solve_lent(
         graph,
         opts,
         &mut arena,
@@ -221,7 +265,7 @@ fn solve_in_planned(
         &mut poses,
         &mut components,
         &mut clock,
-        &orders,
+        lent.as_ref(),
     )?;
     let high_water = arena.high_water();
     Ok(HostSolution {

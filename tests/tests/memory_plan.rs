@@ -345,18 +345,18 @@ fn the_host_workspace_is_the_first_ranks_unless_the_staircase_climbs() {
     assert!(climbed > 0 && climbed < 2 * FIXTURES.len(), "{climbed}");
 }
 
-/// A solve in the plan's lent orders (`Plan::compute_with_orders`, `solve_ordered`: what the host
-/// runs) gives core's solve's results bit for bit, its arena reaches exactly the lent plan's peak,
-/// and the arena holds no order of its own; orders that are not permutations, or of the wrong
-/// length, are errors, not panics.
+/// A solve that borrows the held analyses a host's plan made once (`PendingAnalyses`,
+/// `Plan::compute_lent`, `solve_lent`: what the host runs) gives core's solve's results bit for
+/// bit, its arena holds none of them and reaches exactly the lent plan's peak; analyses made for
+/// other edges or other options are errors, not panics.
 #[test]
-fn a_solve_in_the_plans_lent_orders_is_the_same_solve_in_a_smaller_arena() {
-    use sesync_core::solver::{orders_len, solve_ordered};
+fn a_solve_that_borrows_the_plans_analyses_is_the_same_solve_in_a_smaller_arena() {
+    use sesync_core::solver::{orders_len, solve_lent, HeldAnalyses, PendingAnalyses};
     use sesync_core::trust_region::NoClock;
     for name in FIXTURES {
         let loaded = fixture(name);
         let g = loaded.graph();
-        let (d, n) = (g.d(), g.n());
+        let (d, n, m) = (g.d(), g.n(), g.m());
         for (p, hold) in PRECONDITIONERS.into_iter().zip([true, false, true]) {
             let opts = Options {
                 preconditioner: p,
@@ -367,38 +367,43 @@ fn a_solve_in_the_plans_lent_orders_is_the_same_solve_in_a_smaller_arena() {
             let own = plan_graph(&g, &opts).unwrap();
             let (want, _) = solve_in(&g, &opts, own.total.buffer_len());
             let want = want.unwrap();
-            let mut sf = vec![0.0; Plan::scratch_req(d, n, g.m()).buffer_len()];
+            let mut sf = vec![0.0; Plan::scratch_req(d, n, m).buffer_len()];
+            let mut scratch = Arena::new(&mut sf);
             let mut orders = vec![0u32; orders_len(d, n)];
-            let lent = Plan::compute_with_orders(
-                &g,
-                &opts,
-                &mut Arena::new(&mut sf),
-                &mut [],
-                &mut orders,
-            )
-            .unwrap();
-            assert_eq!(lent.lent_orders, Req::idx(orders.len()), "{case}");
+            let mut slots = vec![0.0; PendingAnalyses::slots_req(&g, &opts).buffer_len()];
+            let mut slot_arena = Arena::new(&mut slots);
+            let pending =
+                PendingAnalyses::begin(&g, &opts, &mut orders, &mut slot_arena, &mut scratch)
+                    .unwrap();
+            let mut rows = vec![0u32; pending.rows_len()];
+            let lent = pending.finish(&mut rows, &mut scratch).unwrap();
+            let plan = Plan::compute_lent(&g, &opts, &lent, &mut scratch).unwrap();
             assert!(
-                lent.total.idx < own.total.idx,
-                "{case}: {lent:?} vs {own:?}"
+                plan.total.idx < own.total.idx,
+                "{case}: {plan:?} vs {own:?}"
             );
-            let run = |orders: &[u32]| {
-                let mut f = vec![0.0; lent.total.buffer_len()];
+            assert_eq!(
+                plan.lent,
+                Req::idx(orders_len(d, n)).and(lent.kept()),
+                "{case}"
+            );
+            let run = |g: &Graph<'_>, opts: &Options, lent: &HeldAnalyses<'_>| {
+                let mut f = vec![0.0; plan.total.buffer_len()];
                 let mut arena = Arena::new(&mut f);
                 let mut poses = vec![Pose::identity(d); n];
-                let out = solve_ordered(
-                    &g,
-                    &opts,
+                let out = solve_lent(
+                    g,
+                    opts,
                     &mut arena,
                     &mut [],
                     &mut poses,
                     &mut [],
                     &mut NoClock,
-                    orders,
+                    Some(lent),
                 );
-                (out.map(|(r, _)| r), arena.high_water(), poses)
+                (out.map(|(r, _)| r), arena.high_water())
             };
-            let (got, hw, _) = run(&orders);
+            let (got, hw) = run(&g, &opts, &lent);
             let got = got.unwrap();
             assert_eq!(got.cost.to_bits(), want.cost.to_bits(), "{case}");
             assert_eq!(
@@ -407,12 +412,17 @@ fn a_solve_in_the_plans_lent_orders_is_the_same_solve_in_a_smaller_arena() {
                 "{case}"
             );
             assert_eq!(got.counters, want.counters, "{case}");
-            assert_eq!(Some(hw), lent.expected_high_water(&got), "{case}");
-            // Not permutations, or too short: typed errors.
-            let mut bad = orders.clone();
-            bad[1] = bad[0];
-            assert!(run(&bad).0.is_err(), "{case}");
-            assert!(run(&orders[1..]).0.is_err(), "{case}");
+            assert_eq!(Some(hw), plan.expected_high_water(&got), "{case}");
+            // The same measurements in another slice, or options that hold other analyses.
+            let copy = g.edges().to_vec();
+            let other = Graph::new(d, n, &copy, &[], &[]).unwrap();
+            let bad = |e: Result<Report, SolveError>| matches!(e, Err(SolveError::BadOptions(_)));
+            assert!(bad(run(&other, &opts, &lent).0), "{case}");
+            let flipped = Options {
+                hold_certificate_analysis: !hold,
+                ..opts
+            };
+            assert!(bad(run(&g, &flipped, &lent).0), "{case}");
         }
     }
 }

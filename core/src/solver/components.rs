@@ -1,7 +1,7 @@
 //! Disconnected graphs: every connected component is solved on its own (each with its own gauge)
 //! and the reports are combined.
 
-use super::setup::Orders;
+use super::lent::HeldAnalyses;
 use super::Options;
 use super::{solve_connected_into, Report, SolveError, Status, Timings};
 use crate::error::{Buffer, GraphError};
@@ -43,7 +43,7 @@ pub fn solve_timed(
     component_reports: &mut [Report],
     clock: &mut dyn Clock,
 ) -> Result<(Report, usize), SolveError> {
-    solve_ordered(
+    solve_lent(
         graph,
         opts,
         arena,
@@ -51,17 +51,17 @@ pub fn solve_timed(
         poses,
         component_reports,
         clock,
-        &[],
+        None,
     )
 }
 
-/// [`solve_timed`] in the orders of the three matrices that the plan made
-/// ([`crate::plan::Plan::compute_with_orders`]; empty: none): a connected graph's analyses then
-/// make no ordering run (a disconnected graph's components order their own). Orders of the
-/// wrong length, or that are not permutations, are an error; any permutations give a correct
-/// solve, but only the plan's give its sizes and its result bit for bit.
+/// [`solve_timed`] with the held analyses of a connected graph lent from outside the arena
+/// ([`HeldAnalyses`], made by a host's plan: [`crate::plan::Plan::compute_lent`]): the solve
+/// makes none of them, and its arena is the plan's, smaller by what they keep. Analyses made for
+/// another graph (other edges) or for options that hold other analyses are an error; a
+/// disconnected graph is an error too (its components are analysed one by one).
 #[allow(clippy::too_many_arguments)]
-pub fn solve_ordered(
+pub fn solve_lent(
     graph: &Graph<'_>,
     opts: &Options,
     arena: &mut Arena<'_>,
@@ -69,7 +69,7 @@ pub fn solve_ordered(
     poses: &mut [Pose],
     component_reports: &mut [Report],
     clock: &mut dyn Clock,
-    orders: &[u32],
+    lent: Option<&HeldAnalyses<'_>>,
 ) -> Result<(Report, usize), SolveError> {
     let n = graph.n();
     if poses.len() < n {
@@ -82,9 +82,13 @@ pub fn solve_ordered(
     let parent = scope.idx(n)?;
     let label = scope.idx(n)?;
     let count = connected_components(graph, parent, label).map_err(SolveError::Graph)?;
+    if count != 1 && lent.is_some() {
+        return Err(SolveError::BadOptions(
+            "lent analyses: the graph is not connected",
+        ));
+    }
     let result = if count == 1 {
-        let orders = Orders::split(graph.d(), n, orders)?;
-        let rep = solve_connected_into(graph, opts, &mut scope, poses, None, clock, orders)?;
+        let rep = solve_connected_into(graph, opts, &mut scope, poses, None, clock, lent)?;
         if let Some(slot) = component_reports.first_mut() {
             *slot = rep;
         }

@@ -108,10 +108,10 @@ pub struct Footprint {
     /// The high-water mark while the certificate's order is made (the order itself included),
     /// above what was in use: when the analysis is not held.
     pub order: Req,
-    /// The analyses borrow the plan's orders from outside the arena
-    /// ([`crate::plan::Plan::compute_with_orders`]): `kept` and `peaks` are of analyses in them,
-    /// and the certificate's order is not held in the arena.
-    pub lent_orders: bool,
+    /// The held analyses and the orders are borrowed from outside the arena
+    /// ([`crate::plan::Plan::compute_lent`]): the held analyses' `kept` and `peaks` are empty,
+    /// and the certificate's order is not held in the arena either.
+    pub lent: bool,
 }
 
 impl Footprint {
@@ -143,15 +143,15 @@ impl Footprint {
             } else {
                 order
             },
-            lent_orders: false,
+            lent: false,
         }
     }
 
-    /// This footprint, with the orders lent from outside the arena when `lent`
-    /// ([`Footprint::lent_orders`]).
-    pub fn lending_orders(self, lent: bool) -> Footprint {
+    /// This footprint, with the analyses and orders lent from outside the arena when `lent`
+    /// ([`Footprint::lent`]).
+    pub fn lending(self, lent: bool) -> Footprint {
         Footprint {
-            lent_orders: lent,
+            lent,
             order: if lent { Req::EMPTY } else { self.order },
             ..self
         }
@@ -182,7 +182,7 @@ impl Footprint {
 
     /// The certificate's order, when it is held instead of its analysis.
     fn held_order(&self) -> Req {
-        if self.holds_certificate || self.lent_orders {
+        if self.holds_certificate || self.lent {
             Req::EMPTY
         } else {
             Req::idx(self.factors[CERTIFICATE].dim)
@@ -204,7 +204,7 @@ impl Footprint {
             peak = peak.or(below.and(self.peaks[k]));
             below = below.and(self.kept[k]);
         }
-        if !self.holds_certificate && !self.lent_orders {
+        if !self.holds_certificate && !self.lent {
             peak = peak.or(below.and(self.order));
         }
         peak

@@ -26,6 +26,7 @@ macro_rules! in_scope {
 mod bounds;
 mod components;
 mod error;
+mod lent;
 pub mod memory;
 mod options;
 mod phases;
@@ -33,8 +34,9 @@ mod report;
 mod setup;
 mod verify;
 
-pub use components::{solve, solve_ordered, solve_timed};
+pub use components::{solve, solve_lent, solve_timed};
 pub use error::SolveError;
+pub use lent::{HeldAnalyses, PendingAnalyses};
 pub use memory::{Footprint, Phase};
 pub use options::{Initialization, Options, Preconditioner};
 pub use report::{Report, Status, Timings};
@@ -67,14 +69,14 @@ fn solve_connected_into<'a>(
     poses: &mut [Pose],
     map: Option<&[u32]>,
     clock: &mut dyn Clock,
-    orders: Option<setup::Orders<'a>>,
+    lent: Option<&HeldAnalyses<'a>>,
 ) -> Result<Report, SolveError> {
     let t_start = clock.micros();
     let (d, n) = (graph.d(), graph.n());
     opts.validate(d)?;
     check_output(n, poses.len(), map)?;
     // Construct: analyses, the largest rank that fits, data matrices, Y.
-    let mut p = Persistent::new(graph, opts, arena, orders)?;
+    let mut p = Persistent::new(graph, opts, arena, lent)?;
     let factors = p.factor_sizes();
     // Initialize: Y0, the amplification bound, the preconditioner's regularization.
     let init = p.initialize(opts, arena)?;

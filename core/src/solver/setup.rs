@@ -3,6 +3,7 @@
 //! and the preconditioner's regularization (in scopes of their own). The order of the allocations
 //! is the one [`super::memory`] describes.
 
+use super::lent::HeldAnalyses;
 use super::memory::Footprint;
 use super::{Initialization, Options, Preconditioner, SolveError};
 use crate::chordal::chordal_initialization;
@@ -54,39 +55,6 @@ pub(super) enum CertificateAnalysis<'a> {
     Order(&'a [u32]),
 }
 
-/// The AMD orders of a connected graph's three matrices, made by its plan
-/// ([`crate::plan::Plan::compute_with_orders`]) and lent to the held analyses, so that the solve
-/// makes no ordering run and stores no order (the rotational one is used only when its analysis
-/// is held).
-#[derive(Clone, Copy)]
-pub(super) struct Orders<'o> {
-    /// The translational Laplacian's (n).
-    pub trans: &'o [u32],
-    /// L(G~rho)'s (d n).
-    pub rot: &'o [u32],
-    /// The certificate matrix's ((d + 1) n).
-    pub cert: &'o [u32],
-}
-
-impl<'o> Orders<'o> {
-    /// The three orders of `all` ([`crate::plan::Plan::orders_len`] entries; empty: none).
-    pub fn split(d: usize, n: usize, all: &'o [u32]) -> Result<Option<Self>, SolveError> {
-        if all.is_empty() {
-            return Ok(None);
-        }
-        let want = orders_len(d, n);
-        if all.len() != want {
-            return Err(SolveError::Sparse(SparseError::DimensionMismatch {
-                expected: want,
-                found: all.len(),
-            }));
-        }
-        let (trans, rest) = all.split_at(kind_dim(Kind::Translational, d, n));
-        let (rot, cert) = rest.split_at(kind_dim(Kind::Rotational, d, n));
-        Ok(Some(Orders { trans, rot, cert }))
-    }
-}
-
 /// Entries of a connected graph's three orders (n poses): translational (n), rotational (d n) and
 /// certificate ((d + 1) n), in that order.
 pub fn orders_len(d: usize, n: usize) -> usize {
@@ -108,34 +76,40 @@ impl<'a, 'g> Persistent<'a, 'g> {
     /// Analyse the three matrices, choose r_top (the largest rank whose phases all fit what the
     /// arena had free, within `opts.memory_limit`), then build and factor the data matrices and
     /// carve Y, Lambda and the Jacobi diagonal. Too little memory for r0 is an error here, before
-    /// any numeric work. With `orders`, the held analyses (and the verifications') borrow them
-    /// instead of running AMD.
+    /// any numeric work. With `lent` analyses (made for this graph and these options), the solve
+    /// makes none of the held ones and holds none in the arena.
     pub fn new(
         graph: &Graph<'g>,
         opts: &Options,
         arena: &mut Arena<'a>,
-        orders: Option<Orders<'a>>,
+        lent: Option<&HeldAnalyses<'a>>,
     ) -> Result<Self, SolveError> {
         let (d, n, edges) = (graph.d(), graph.n(), graph.edges());
         let (avail, in_use_before) = (arena.available_bytes(), arena.in_use());
+        if let Some(l) = lent {
+            l.check(graph, opts)?;
+        }
         let mut kept = [Req::EMPTY; 3];
         let mut peaks = [Req::EMPTY; 3];
-        let mut analyse = |kind, k: usize, given, arena: &mut Arena<'a>| {
-            measured(kind, graph, opts, given, arena, &mut kept[k], &mut peaks[k])
+        let mut analyse = |kind, k: usize, arena: &mut Arena<'a>| {
+            measured(kind, graph, opts, arena, &mut kept[k], &mut peaks[k])
         };
-        let t = analyse(Kind::Translational, 0, orders.map(|o| o.trans), arena)?;
+        let t = match lent {
+            Some(l) => l.trans,
+            None => analyse(Kind::Translational, 0, arena)?,
+        };
         let holds_rot = opts.preconditioner == Preconditioner::RegularizedCholesky;
-        let rot = if holds_rot {
-            Some(analyse(Kind::Rotational, 1, orders.map(|o| o.rot), arena)?)
-        } else {
-            None
+        let rot = match (holds_rot, lent) {
+            (false, _) => None,
+            // `check` proved that the lent analyses hold it too.
+            (true, Some(l)) => l.rot,
+            (true, None) => Some(analyse(Kind::Rotational, 1, arena)?),
         };
         let mut order = Req::EMPTY;
-        let cert = if opts.hold_certificate_analysis {
-            let given = orders.map(|o| o.cert);
-            CertificateAnalysis::Held(analyse(Kind::Certificate, 2, given, arena)?)
-        } else if let Some(o) = orders {
-            CertificateAnalysis::Order(o.cert)
+        let cert = if let Some(l) = lent {
+            l.cert
+        } else if opts.hold_certificate_analysis {
+            CertificateAnalysis::Held(analyse(Kind::Certificate, 2, arena)?)
         } else {
             let dim = kind_dim(Kind::Certificate, d, n);
             let perm = arena.idx(dim)?;
@@ -172,12 +146,11 @@ impl<'a, 'g> Persistent<'a, 'g> {
             Some(r) => r.sizes(),
             None => in_scope!(arena, |s| {
                 let (k, p) = (&mut kept[1], &mut peaks[1]);
-                Ok(measured(Kind::Rotational, graph, opts, None, &mut s, k, p)?.sizes())
+                Ok(measured(Kind::Rotational, graph, opts, &mut s, k, p)?.sizes())
             })?,
         };
         let sizes = [t.sizes(), rot_sizes, cert_sizes];
-        let fp =
-            Footprint::new(d, n, opts, sizes, kept, peaks, order).lending_orders(orders.is_some());
+        let fp = Footprint::new(d, n, opts, sizes, kept, peaks, order).lending(lent.is_some());
         // The limit covers the whole arena: what was in use before this solve counts too.
         let limit = opts.memory_limit.saturating_sub(in_use_before.bytes());
         let Some(r_top) = fp.fit(opts.r_max, avail, limit) else {
@@ -288,25 +261,19 @@ where
     })
 }
 
-/// The analysis of `kind`, made in `arena` (in the `given` order, which it borrows, else AMD's);
-/// `kept` receives what it holds there and `peak` the arena's high-water mark above where it
-/// started.
+/// The analysis of `kind`, made in `arena`; `kept` receives what it holds there and `peak` the
+/// arena's high-water mark above where it started.
 fn measured<'b>(
     kind: Kind,
     graph: &Graph<'_>,
     opts: &Options,
-    given: Option<&'b [u32]>,
     arena: &mut Arena<'b>,
     kept: &mut Req,
     peak: &mut Req,
 ) -> Result<Analysis<'b>, SolveError> {
     let start = arena.in_use();
     let (d, n, edges) = (graph.d(), graph.n(), graph.edges());
-    let keep = opts.keeps_pattern(kind);
-    let a = match given {
-        Some(p) => Analysis::new_ordered(kind, d, n, edges, keep, p, arena)?,
-        None => Analysis::new(kind, d, n, edges, keep, arena)?,
-    };
+    let a = Analysis::new(kind, d, n, edges, opts.keeps_pattern(kind), arena)?;
     *kept = arena.in_use().minus(start);
     // The arena's mark only grows, so this is the analysis' peak or an earlier, higher one: either
     // way it has fit already.
