@@ -1,14 +1,13 @@
 //! Runs the `sesync` binary on small files written to a temporary directory.
 
+mod common;
+
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
-/// A fresh directory under the system temp dir, unique per test and process.
-fn temp_dir(test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("sesync-cli-{}-{test}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A fresh directory for `test`, removed when it passes.
+fn temp_dir(test: &str) -> common::TempDir {
+    common::TempDir::new("sesync-cli", test)
 }
 
 fn sesync(args: &[&std::ffi::OsStr]) -> Output {

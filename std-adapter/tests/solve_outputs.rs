@@ -4,6 +4,8 @@
 
 #![allow(clippy::needless_range_loop)] // index loops read as the matrix algebra they check
 
+mod common;
+
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -19,11 +21,9 @@ fn fixture(name: &str) -> PathBuf {
         .join(name)
 }
 
-fn temp_dir(test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("sesync-out-{}-{test}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A fresh directory for `test`, removed when it passes.
+fn temp_dir(test: &str) -> common::TempDir {
+    common::TempDir::new("sesync-out", test)
 }
 
 /// Run `sesync` with `args` and extra environment variables; progress is off unless asked for.
