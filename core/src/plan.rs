@@ -172,7 +172,7 @@ impl Plan {
     }
 
     /// The plan of a solve of connected `graph` with `opts` that borrows `lent` (made for them:
-    /// [`PendingAnalyses`](crate::solver::PendingAnalyses)): the arena holds no analysis the solve holds and no order, and
+    /// [`HeldAnalyses::make`]): the arena holds no analysis the solve holds and no order, and
     /// `lent` counts `orders` (the caller's buffer of [`Plan::orders_len`]) and the analyses.
     /// Only the analyses a solve does not hold are made here, in `scratch`, to be measured.
     pub fn compute_lent(
@@ -237,7 +237,7 @@ impl Plan {
         Ok(plan)
     }
 
-    /// Entries of the orders a connected graph of n poses lends ([`crate::solver::PendingAnalyses::begin`]).
+    /// Entries of the orders a connected graph of n poses lends ([`HeldAnalyses::make`]).
     pub fn orders_len(d: usize, n: usize) -> usize {
         crate::solver::orders_len(d, n)
     }

@@ -7,9 +7,7 @@ use std::time::Instant;
 use serde_json::{json, Value};
 use sesync_core::graph::connected_components;
 use sesync_core::plan::Plan;
-use sesync_core::solver::{
-    solve_lent, HeldAnalyses, Options, PendingAnalyses, Report, SolveError, Status,
-};
+use sesync_core::solver::{solve_lent, HeldAnalyses, Options, Report, SolveError, Status};
 use sesync_core::trust_region::{Clock, SolveEvent, WorkLimits};
 use sesync_core::{Arena, Edge, Graph, Pose};
 
@@ -76,12 +74,13 @@ pub fn plan_graph_as_firmware(graph: &Graph<'_>, opts: &Options) -> Result<Plan,
     planned(graph, opts, Orders::InArena, &mut storage).map(|p| p.plan)
 }
 
-/// Host buffers of what a solve borrows: the orders, the analyses' trees and L's rows.
+/// Host buffers of what a solve borrows: the orders, the analyses' trees and L's rows (one
+/// buffer per held analysis, sized when its tree is made).
 #[derive(Default)]
 struct LentStorage {
     orders: Vec<u32>,
     slots: Vec<f64>,
-    rows: Vec<u32>,
+    rows: [Vec<u32>; 3],
 }
 
 /// A plan, the edge scratch it was computed with (the solve reuses it) and the analyses lent.
@@ -92,7 +91,7 @@ struct Planned<'h> {
 }
 
 /// Plan a solve. With [`Orders::Lent`] and a connected graph, the held analyses are made here,
-/// once, in `storage` ([`PendingAnalyses`]), and the plan is for a solve that borrows them
+/// once, in `storage` ([`HeldAnalyses::make`]), and the plan is for a solve that borrows them
 /// ([`Plan::compute_lent`]); otherwise core's plan ([`Plan::compute`]).
 fn planned<'h>(
     graph: &'h Graph<'_>,
@@ -118,11 +117,22 @@ fn planned<'h>(
         rows,
     } = storage;
     *orders = vec![0u32; Plan::orders_len(d, n)];
-    *slots = vec![0.0f64; PendingAnalyses::slots_req(graph, opts).buffer_len()];
+    *slots = vec![0.0f64; HeldAnalyses::slots_req(graph, opts).buffer_len()];
     let mut slot_arena = Arena::new(slots);
-    let pending = PendingAnalyses::begin(graph, opts, orders, &mut slot_arena, &mut scratch)?;
-    *rows = vec![0u32; pending.rows_len()];
-    let lent = pending.finish(rows, &mut scratch)?;
+    let mut buffers = rows.iter_mut();
+    let mut rows_for = |len: usize| {
+        let buf = buffers.next()?;
+        *buf = vec![0u32; len];
+        Some(buf.as_mut_slice())
+    };
+    let lent = HeldAnalyses::make(
+        graph,
+        opts,
+        orders,
+        &mut slot_arena,
+        &mut scratch,
+        &mut rows_for,
+    )?;
     let plan = Plan::compute_lent(graph, opts, &lent, &mut scratch)?;
     Ok(Planned {
         plan,

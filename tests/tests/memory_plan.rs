@@ -345,13 +345,13 @@ fn the_host_workspace_is_the_first_ranks_unless_the_staircase_climbs() {
     assert!(climbed > 0 && climbed < 2 * FIXTURES.len(), "{climbed}");
 }
 
-/// A solve that borrows the held analyses a host's plan made once (`PendingAnalyses`,
+/// A solve that borrows the held analyses a host's plan made once (`HeldAnalyses::make`,
 /// `Plan::compute_lent`, `solve_lent`: what the host runs) gives core's solve's results bit for
 /// bit, its arena holds none of them and reaches exactly the lent plan's peak; analyses made for
 /// other edges or other options are errors, not panics.
 #[test]
 fn a_solve_that_borrows_the_plans_analyses_is_the_same_solve_in_a_smaller_arena() {
-    use sesync_core::solver::{orders_len, solve_lent, HeldAnalyses, PendingAnalyses};
+    use sesync_core::solver::{orders_len, solve_lent, HeldAnalyses};
     use sesync_core::trust_region::NoClock;
     for name in FIXTURES {
         let loaded = fixture(name);
@@ -370,13 +370,24 @@ fn a_solve_that_borrows_the_plans_analyses_is_the_same_solve_in_a_smaller_arena(
             let mut sf = vec![0.0; Plan::scratch_req(d, n, m).buffer_len()];
             let mut scratch = Arena::new(&mut sf);
             let mut orders = vec![0u32; orders_len(d, n)];
-            let mut slots = vec![0.0; PendingAnalyses::slots_req(&g, &opts).buffer_len()];
+            let mut slots = vec![0.0; HeldAnalyses::slots_req(&g, &opts).buffer_len()];
             let mut slot_arena = Arena::new(&mut slots);
-            let pending =
-                PendingAnalyses::begin(&g, &opts, &mut orders, &mut slot_arena, &mut scratch)
-                    .unwrap();
-            let mut rows = vec![0u32; pending.rows_len()];
-            let lent = pending.finish(&mut rows, &mut scratch).unwrap();
+            let mut rows = [vec![], vec![], vec![]];
+            let mut buffers = rows.iter_mut();
+            let mut rows_for = |len: usize| {
+                let buf = buffers.next()?;
+                *buf = vec![0u32; len];
+                Some(buf.as_mut_slice())
+            };
+            let lent = HeldAnalyses::make(
+                &g,
+                &opts,
+                &mut orders,
+                &mut slot_arena,
+                &mut scratch,
+                &mut rows_for,
+            )
+            .unwrap();
             let plan = Plan::compute_lent(&g, &opts, &lent, &mut scratch).unwrap();
             assert!(
                 plan.total.idx < own.total.idx,

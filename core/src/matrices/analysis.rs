@@ -167,8 +167,6 @@ impl<'a> Analysis<'a> {
         perm: Option<&'b [u32]>,
         arena: &mut Arena<'b>,
     ) -> Result<SymbolicTree<'b>, MatrixError> {
-        // Written out rather than through the helpers `begin_ordered` uses: the firmware's
-        // stack high-water is about 900 B lower this way (firmware-sim's stack check).
         let nnz = if keep_pattern {
             let mut s = arena.scope();
             let nnz = build_pattern(kind, d, n, edges, &mut s)?.nnz();
@@ -195,33 +193,82 @@ impl<'a> Analysis<'a> {
         Ok(tree?)
     }
 
-    /// The first half of [`Self::new_ordered`] with the analysis' storage and its scratch apart:
-    /// the order `perm` (borrowed), tree and L's column pointers, kept in `slots`
-    /// ([`Self::slots_req`]); A's pattern and the rest in `scratch`, released. L's rows come
-    /// next ([`PendingAnalysis::finish`]), once the caller has room for them: so a host can
-    /// make an analysis once, outside the arena, before it knows L's size.
+    /// The analysis of `kind` in AMD's order, made in one pass with its storage and its scratch
+    /// apart, for a host that holds it outside the arena: the order goes to `perm` (which the
+    /// analysis borrows), the tree and L's column pointers to `slots` ([`Self::slots_req`]), and
+    /// L's rows to the slice `rows_for` returns for their length, known only once the tree is.
+    /// A's pattern is built once and C (its permutation) kept in `scratch` from the tree to L's
+    /// rows, which the arena's analysis, built in scopes, rebuilds. The same analysis as
+    /// [`Self::order`] then [`Self::new_ordered`].
     #[allow(clippy::too_many_arguments)]
-    pub fn begin_ordered(
+    pub fn make_lent(
         kind: Kind,
         d: usize,
         n: usize,
         edges: &[Edge],
         keep_pattern: bool,
-        perm: &'a [u32],
+        perm: &'a mut [u32],
         slots: &mut Arena<'a>,
         scratch: &mut Arena<'_>,
-    ) -> Result<PendingAnalysis<'a>, MatrixError> {
-        let nnz = count_for_slots(kind, d, n, edges, keep_pattern, scratch)?;
-        let dim = kind_dim(kind, d, n);
-        let carved = carve_slots(dim, nnz, keep_pattern, Some(perm), slots)?;
+        rows_for: &mut dyn FnMut(usize) -> Option<&'a mut [u32]>,
+    ) -> Result<Self, MatrixError> {
         let mut s = scratch.scope();
-        let tree = analyze_slots(kind, d, n, edges, carved, Some(perm), &mut s);
+        let out = Self::lent_in(
+            kind,
+            d,
+            n,
+            edges,
+            keep_pattern,
+            perm,
+            slots,
+            &mut s,
+            rows_for,
+        );
         let peak = s.high_water();
         scratch.absorb(peak);
-        Ok(PendingAnalysis { kind, tree: tree? })
+        out
     }
 
-    /// What [`Self::begin_ordered`] keeps in its `slots` for an analysis of order `dim` with
+    /// [`Self::make_lent`] in a scope `s` of its scratch.
+    #[allow(clippy::too_many_arguments)]
+    fn lent_in(
+        kind: Kind,
+        d: usize,
+        n: usize,
+        edges: &[Edge],
+        keep_pattern: bool,
+        perm: &'a mut [u32],
+        slots: &mut Arena<'a>,
+        s: &mut Arena<'_>,
+        rows_for: &mut dyn FnMut(usize) -> Option<&'a mut [u32]>,
+    ) -> Result<Self, MatrixError> {
+        let pattern = build_pattern(kind, d, n, edges, s)?;
+        let a = pattern.with_values(&[]);
+        {
+            let mut o = s.scope();
+            let ordered = crate::sparse::amd::order(&a, perm, &mut o);
+            let peak = o.high_water();
+            s.absorb(peak);
+            ordered?;
+        }
+        let perm: &'a [u32] = perm;
+        let nnz = if keep_pattern { a.nnz() } else { 0 };
+        let kept = kept_of(keep_pattern);
+        let slots = SymbolicSlots::carve_lent(kind_dim(kind, d, n), nnz, kept, perm, slots)?;
+        let (tree, c) = slots.analyze_keeping_c(a, Ordering::Given(perm), s)?;
+        let len = tree.rows_len();
+        let rows = rows_for(len).ok_or(SparseError::DimensionMismatch {
+            expected: len,
+            found: 0,
+        })?;
+        let symbolic = match c {
+            Some(c) => tree.finish_from_c(c, rows, s)?,
+            None => tree.finish(a, rows, s)?,
+        };
+        Ok(Analysis { kind, symbolic })
+    }
+
+    /// What [`Self::make_lent`] keeps in its `slots` for an analysis of order `dim` with
     /// `nnz_a` upper entries of A (read only when `keep_pattern`).
     pub fn slots_req(dim: usize, nnz_a: usize, keep_pattern: bool) -> Req {
         SymbolicCholesky::persistent_req_lent(dim, nnz_a, kept_of(keep_pattern))
@@ -277,97 +324,10 @@ impl<'a> Analysis<'a> {
     }
 }
 
-/// An analysis made up to L's column pointers ([`Analysis::begin_ordered`]), waiting for room
-/// for L's rows.
-pub struct PendingAnalysis<'a> {
-    kind: Kind,
-    tree: SymbolicTree<'a>,
-}
-
-impl<'a> PendingAnalysis<'a> {
-    /// The length of L's row storage that [`Self::finish`] needs.
-    pub fn rows_len(&self) -> usize {
-        self.tree.rows_len()
-    }
-
-    /// L's rows into `rows` ([`Self::rows_len`] entries), from A's pattern (the same graph as
-    /// [`Analysis::begin_ordered`]'s) built in `scratch` and released: the analysis.
-    pub fn finish(
-        self,
-        d: usize,
-        n: usize,
-        edges: &[Edge],
-        rows: &'a mut [u32],
-        scratch: &mut Arena<'_>,
-    ) -> Result<Analysis<'a>, MatrixError> {
-        let mut s = scratch.scope();
-        let pattern = build_pattern(self.kind, d, n, edges, &mut s)?;
-        let sym = self.tree.finish(pattern.with_values(&[]), rows, &mut s);
-        let peak = s.high_water();
-        scratch.absorb(peak);
-        Ok(Analysis {
-            kind: self.kind,
-            symbolic: sym?,
-        })
-    }
-}
-
 fn kept_of(keep_pattern: bool) -> Kept {
     if keep_pattern {
         Kept::Pattern
     } else {
         Kept::Compact
     }
-}
-
-/// A's entries when the analysis keeps C's pattern (its slots are sized by them), counted from
-/// a pattern built in a scope of `scratch`; 0 otherwise (a compact analysis's slots do not depend
-/// on them, and it takes them from the pattern it analyses).
-fn count_for_slots(
-    kind: Kind,
-    d: usize,
-    n: usize,
-    edges: &[Edge],
-    keep_pattern: bool,
-    scratch: &mut Arena<'_>,
-) -> Result<usize, MatrixError> {
-    if !keep_pattern {
-        return Ok(0);
-    }
-    let mut s = scratch.scope();
-    let nnz = build_pattern(kind, d, n, edges, &mut s)?.nnz();
-    let peak = s.high_water();
-    scratch.absorb(peak);
-    Ok(nnz)
-}
-
-/// The analysis' storage in `arena`: its own order slot, or none for a lent `perm`.
-fn carve_slots<'b>(
-    dim: usize,
-    nnz: usize,
-    keep_pattern: bool,
-    perm: Option<&'b [u32]>,
-    arena: &mut Arena<'b>,
-) -> Result<SymbolicSlots<'b>, MatrixError> {
-    let kept = kept_of(keep_pattern);
-    Ok(match perm {
-        Some(p) => SymbolicSlots::carve_lent(dim, nnz, kept, p, arena)?,
-        None => SymbolicSlots::carve(dim, nnz, kept, arena)?,
-    })
-}
-
-/// Order (AMD unless `perm`), tree and L's column pointers into `slots`, from A's pattern built
-/// in `scratch` (a scope the caller releases).
-fn analyze_slots<'b>(
-    kind: Kind,
-    d: usize,
-    n: usize,
-    edges: &[Edge],
-    slots: SymbolicSlots<'b>,
-    perm: Option<&[u32]>,
-    scratch: &mut Arena<'_>,
-) -> Result<SymbolicTree<'b>, MatrixError> {
-    let pattern = build_pattern(kind, d, n, edges, scratch)?;
-    let ordering = perm.map_or(Ordering::Amd, Ordering::Given);
-    Ok(slots.analyze(pattern.with_values(&[]), ordering, scratch)?)
 }

@@ -18,7 +18,7 @@ mod incidence;
 mod laplacian;
 mod pattern;
 
-pub use analysis::{Analysis, PendingAnalysis};
+pub use analysis::Analysis;
 pub use certificate_matrix::{
     fill_certificate, fill_certificate_abs_terms, fill_certificate_eps,
     fill_certificate_with_errors, CertificateData,

@@ -1,17 +1,16 @@
 //! The analyses a connected solve holds, made once outside its arena and lent to it: a host's plan
-//! makes them ([`crate::plan::Plan::compute_lent`]) where core's plan only measures them, so the
-//! solve makes no symbolic analysis of its own ([`super::solve_lent`]).
-//!
-//! Made in two steps, because L's size is known only once its tree is: the orders (AMD), trees
-//! and L's column pointers first ([`PendingAnalyses::begin`], in storage the caller sizes with
-//! [`PendingAnalyses::slots_req`]), then L's rows ([`PendingAnalyses::finish`], in
-//! [`PendingAnalyses::rows_len`] entries). A solve takes them only for the graph they were made
-//! from (the same edge slice, which they borrow) and the options that decide what is held.
+//! makes them ([`HeldAnalyses::make`], then [`crate::plan::Plan::compute_lent`]) where core's plan
+//! only measures them, so the solve makes no symbolic analysis of its own
+//! ([`super::solve_lent`]). Each is made in one pass ([`Analysis::make_lent`]): the orders go to
+//! the caller's buffer, the trees to storage it sizes with [`HeldAnalyses::slots_req`], and L's
+//! rows to slices it hands out once their lengths are known. A solve takes them only for the
+//! graph they were made from (the same edge slice, which they borrow) and for options that hold
+//! the same analyses.
 
 use super::setup::CertificateAnalysis;
 use super::{Options, Preconditioner, SolveError};
 use crate::graph::{Edge, Graph};
-use crate::matrices::{kind_dim, pattern_bound, Analysis, Kind, PendingAnalysis};
+use crate::matrices::{kind_dim, pattern_bound, Analysis, Kind};
 use crate::workspace::{Arena, Req};
 
 /// What decides which analyses a solve holds, and how.
@@ -47,17 +46,6 @@ impl Held {
     }
 }
 
-/// The orders, trees and L's column pointers of the held analyses, before L's rows.
-pub struct PendingAnalyses<'h> {
-    d: usize,
-    n: usize,
-    edges: &'h [Edge],
-    held: Held,
-    pending: [Option<PendingAnalysis<'h>>; 3],
-    /// The certificate's order (held alone when its analysis is not).
-    cert_order: &'h [u32],
-}
-
 /// The held analyses of one connected graph, made outside the arena of its solve and lent to it.
 pub struct HeldAnalyses<'h> {
     d: usize,
@@ -71,8 +59,8 @@ pub struct HeldAnalyses<'h> {
     kept: Req,
 }
 
-impl<'h> PendingAnalyses<'h> {
-    /// The storage [`Self::begin`] needs for the trees of `graph`'s held analyses with `opts` (at
+impl<'h> HeldAnalyses<'h> {
+    /// The storage [`Self::make`] needs for the trees of `graph`'s held analyses with `opts` (at
     /// most: a kept pattern is sized by a bound on A's entries).
     pub fn slots_req(graph: &Graph<'_>, opts: &Options) -> Req {
         let (d, n, m) = (graph.d(), graph.n(), graph.m());
@@ -87,16 +75,18 @@ impl<'h> PendingAnalyses<'h> {
         })
     }
 
-    /// The AMD orders of `graph`'s three matrices into `orders` ([`super::orders_len`] entries),
-    /// then the trees of the analyses `opts` holds, in those orders, into `slots`; the patterns
-    /// and the orderings' scratch in `scratch`. The rotational order is made only when its
-    /// analysis is held (its entries are left as they are otherwise).
-    pub fn begin(
+    /// The analyses `opts` holds for `graph`, each in its AMD order: the orders into `orders`
+    /// ([`super::orders_len`] entries: translational, rotational, certificate; the certificate's
+    /// is made even when only it is held, the rotational one only when its analysis is held),
+    /// the trees into `slots`, L's rows into the slices `rows_for` returns (one call per held
+    /// analysis, with its length); patterns and the orderings' scratch in `scratch`.
+    pub fn make(
         graph: &Graph<'h>,
         opts: &Options,
         orders: &'h mut [u32],
         slots: &mut Arena<'h>,
         scratch: &mut Arena<'_>,
+        rows_for: &mut dyn FnMut(usize) -> Option<&'h mut [u32]>,
     ) -> Result<Self, SolveError> {
         let (d, n, edges) = (graph.d(), graph.n(), graph.edges());
         let want = super::orders_len(d, n);
@@ -109,78 +99,26 @@ impl<'h> PendingAnalyses<'h> {
         let held = Held::of(opts);
         let (t, rest) = orders.split_at_mut(kind_dim(Kind::Translational, d, n));
         let (r, c) = rest.split_at_mut(kind_dim(Kind::Rotational, d, n));
-        let mut pending = [None, None, None];
-        let mut cert_order: &'h [u32] = &[];
-        for (k, (kind, perm)) in [Kind::Translational, Kind::Rotational, Kind::Certificate]
-            .into_iter()
-            .zip([t, r, c])
-            .enumerate()
-        {
-            let lent = held.kinds().any(|h| h == kind);
-            if !lent && kind != Kind::Certificate {
-                continue;
-            }
-            Analysis::order(kind, d, n, edges, perm, scratch)?;
-            let perm: &'h [u32] = perm;
-            if kind == Kind::Certificate {
-                cert_order = perm;
-            }
-            if lent {
-                let keep = held.keeps_pattern(kind);
-                pending[k] = Some(Analysis::begin_ordered(
-                    kind, d, n, edges, keep, perm, slots, scratch,
-                )?);
-            }
-        }
-        Ok(PendingAnalyses {
-            d,
-            n,
-            edges,
-            held,
-            pending,
-            cert_order,
-        })
-    }
-
-    /// Entries of L's rows that [`Self::finish`] needs, all held analyses together.
-    pub fn rows_len(&self) -> usize {
-        self.pending.iter().flatten().map(|p| p.rows_len()).sum()
-    }
-
-    /// L's rows into `rows` ([`Self::rows_len`] entries; A's patterns built in `scratch`): the
-    /// analyses, ready to lend.
-    pub fn finish(
-        self,
-        rows: &'h mut [u32],
-        scratch: &mut Arena<'_>,
-    ) -> Result<HeldAnalyses<'h>, SolveError> {
-        if rows.len() != self.rows_len() {
-            return Err(SolveError::Output {
-                needed: self.rows_len(),
-                found: rows.len(),
-            });
-        }
-        let (d, n, edges) = (self.d, self.n, self.edges);
-        let mut made: [Option<Analysis<'h>>; 3] = [None, None, None];
-        let mut rest = rows;
-        for (k, p) in self.pending.into_iter().enumerate() {
-            if let Some(p) = p {
-                let (mine, tail) = rest.split_at_mut(p.rows_len());
-                rest = tail;
-                made[k] = Some(p.finish(d, n, edges, mine, scratch)?);
-            }
-        }
-        let [trans, rot, cert] = made;
-        let trans = trans.ok_or(SolveError::Sparse(crate::sparse::SparseError::Internal))?;
-        let cert = match cert {
-            Some(c) => CertificateAnalysis::Held(c),
-            None => CertificateAnalysis::Order(self.cert_order),
+        let mut make = |kind, perm| {
+            let keep = held.keeps_pattern(kind);
+            Analysis::make_lent(kind, d, n, edges, keep, perm, slots, scratch, rows_for)
+        };
+        let trans = make(Kind::Translational, t)?;
+        let rot = match held.rotational {
+            true => Some(make(Kind::Rotational, r)?),
+            false => None,
+        };
+        let cert = if held.certificate {
+            CertificateAnalysis::Held(make(Kind::Certificate, c)?)
+        } else {
+            Analysis::order(Kind::Certificate, d, n, edges, c, scratch)?;
+            CertificateAnalysis::Order(c)
         };
         let mut lent = HeldAnalyses {
             d,
             n,
             edges,
-            held: self.held,
+            held,
             trans,
             rot,
             cert,
@@ -188,8 +126,7 @@ impl<'h> PendingAnalyses<'h> {
         };
         lent.kept = lent.analyses().fold(Req::EMPTY, |r, a| {
             let s = a.symbolic;
-            let keep = self.held.keeps_pattern(a.kind);
-            let slots = Analysis::slots_req(s.n(), s.nnz_a(), keep);
+            let slots = Analysis::slots_req(s.n(), s.nnz_a(), held.keeps_pattern(a.kind));
             r.and(slots).and(Req::idx(s.l_rows().stored()))
         });
         Ok(lent)

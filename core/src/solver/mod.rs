@@ -36,7 +36,7 @@ mod verify;
 
 pub use components::{solve, solve_lent, solve_timed};
 pub use error::SolveError;
-pub use lent::{HeldAnalyses, PendingAnalyses};
+pub use lent::HeldAnalyses;
 pub use memory::{Footprint, Phase};
 pub use options::{Initialization, Options, Preconditioner};
 pub use report::{Report, Status, Timings};

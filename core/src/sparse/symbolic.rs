@@ -353,6 +353,32 @@ impl<'a> SymbolicSlots<'a> {
         ordering: Ordering<'_>,
         scratch: &mut Arena<'_>,
     ) -> Result<SymbolicTree<'a>, SparseError> {
+        self.analyze_in(a, ordering, scratch, false)
+            .map(|(tree, _)| tree)
+    }
+
+    /// [`Self::analyze`] that leaves C, the permuted pattern, carved in `scratch` (which a
+    /// compact analysis otherwise builds in a scope and drops), for
+    /// [`SymbolicTree::finish_from_c`]: L's rows without building C again. `None` for an
+    /// analysis that keeps C's pattern itself.
+    #[allow(clippy::type_complexity)]
+    pub(crate) fn analyze_keeping_c<'s>(
+        self,
+        a: CscRef<'_>,
+        ordering: Ordering<'_>,
+        scratch: &mut Arena<'s>,
+    ) -> Result<(SymbolicTree<'a>, Option<(&'s [u32], &'s [u32])>), SparseError> {
+        self.analyze_in(a, ordering, scratch, true)
+    }
+
+    #[allow(clippy::type_complexity)]
+    fn analyze_in<'s>(
+        self,
+        a: CscRef<'_>,
+        ordering: Ordering<'_>,
+        scratch: &mut Arena<'s>,
+        keep_c: bool,
+    ) -> Result<(SymbolicTree<'a>, Option<(&'s [u32], &'s [u32])>), SparseError> {
         a.validate_upper()?;
         let n = self.n;
         // A compact analysis keeps nothing sized by nnz: its slots take it from `a`.
@@ -390,6 +416,7 @@ impl<'a> SymbolicSlots<'a> {
         let (a_to_c, rest) = rest.split_at_mut(if kept.map() { nnz } else { 0 });
         let (parent, l_col_ptr) = rest.split_at_mut(n);
         invert_perm(perm, iperm)?;
+        let mut left = None;
         if kept.pattern() {
             let (c_col_ptr, c_row_idx) = c.split_at_mut(n + 1);
             super::scoped(scratch, |s| {
@@ -397,6 +424,14 @@ impl<'a> SymbolicSlots<'a> {
             })?;
             let c = CscRef::pattern(n, c_col_ptr, c_row_idx);
             super::scoped(scratch, |s| tree_and_pointers(&c, parent, l_col_ptr, s))?;
+        } else if keep_c {
+            let (c_col_ptr, c_row_idx) = (scratch.idx(n + 1)?, scratch.idx(nnz)?);
+            super::scoped(scratch, |s| {
+                permute_upper(&a, iperm, c_col_ptr, c_row_idx, &mut [], s)
+            })?;
+            let c = CscRef::pattern(n, c_col_ptr, c_row_idx);
+            super::scoped(scratch, |s| tree_and_pointers(&c, parent, l_col_ptr, s))?;
+            left = Some((&*c_col_ptr, &*c_row_idx));
         } else {
             super::scoped(scratch, |s| {
                 let (c_col_ptr, c_row_idx) = (s.idx(n + 1)?, s.idx(nnz)?);
@@ -407,7 +442,7 @@ impl<'a> SymbolicSlots<'a> {
         }
         let (c_col_ptr, c_row_idx) = c.split_at_mut(if kept.pattern() { n + 1 } else { 0 });
         let shared = row_starts(parent, l_col_ptr, &mut []);
-        Ok(SymbolicTree {
+        let tree = SymbolicTree {
             n,
             nnz,
             perm,
@@ -418,7 +453,8 @@ impl<'a> SymbolicSlots<'a> {
             parent,
             l_col_ptr,
             shared,
-        })
+        };
+        Ok((tree, left))
     }
 }
 
@@ -474,11 +510,33 @@ impl<'a> SymbolicTree<'a> {
         l_row_idx: &'a mut [u32],
         scratch: &mut Arena<'_>,
     ) -> Result<SymbolicCholesky<'a>, SparseError> {
+        self.finish_with(Rows::A(a), l_row_idx, scratch)
+    }
+
+    fn finish_with(
+        self,
+        from: Rows<'_>,
+        l_row_idx: &'a mut [u32],
+        scratch: &mut Arena<'_>,
+    ) -> Result<SymbolicCholesky<'a>, SparseError> {
         check_len(l_row_idx.len(), self.rows_len())?;
         let (l_row_start, l_row_idx) =
             l_row_idx.split_at_mut(if self.shares() { self.n } else { 0 });
         row_starts(self.parent, self.l_col_ptr, l_row_start);
-        self.rows(a, &*l_row_start, Some(&mut *l_row_idx), scratch)?;
+        match from {
+            Rows::A(a) => self.rows(a, &*l_row_start, Some(&mut *l_row_idx), scratch)?,
+            Rows::C(c) => super::scoped(scratch, |s| {
+                let (parent, l_col_ptr) = (&*self.parent, &*self.l_col_ptr);
+                l_rows(
+                    &c,
+                    parent,
+                    l_col_ptr,
+                    &*l_row_start,
+                    Some(&mut *l_row_idx),
+                    s,
+                )
+            })?,
+        }
         let SymbolicTree {
             n,
             nnz,
@@ -504,6 +562,21 @@ impl<'a> SymbolicTree<'a> {
             l_row_start,
             l_rows: l_row_idx,
         })
+    }
+
+    /// [`Self::finish`] from C itself, the permuted pattern that
+    /// [`SymbolicSlots::analyze_keeping_c`] left (crate-internal: any other C would give L a
+    /// wrong pattern).
+    pub(crate) fn finish_from_c(
+        self,
+        c: (&[u32], &[u32]),
+        l_row_idx: &'a mut [u32],
+        scratch: &mut Arena<'_>,
+    ) -> Result<SymbolicCholesky<'a>, SparseError> {
+        let c = CscRef::pattern(self.n, c.0, c.1);
+        c.validate_upper()?;
+        check_shape(&c, self.n, self.nnz)?;
+        self.finish_with(Rows::C(c), l_row_idx, scratch)
     }
 
     /// [`Self::finish`]'s work and scratch without writing L's rows: its high-water mark in
@@ -540,6 +613,13 @@ impl<'a> SymbolicTree<'a> {
             })
         }
     }
+}
+
+/// What [`SymbolicTree::finish_with`] computes L's rows from: A (C is rebuilt from it, or the
+/// kept C used) or C itself.
+enum Rows<'x> {
+    A(CscRef<'x>),
+    C(CscRef<'x>),
 }
 
 /// Errors unless `a` has order n and `nnz` entries.
