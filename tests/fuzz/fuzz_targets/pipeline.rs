@@ -1,5 +1,6 @@
 //! The whole pipeline on small structured graphs with arbitrary numbers: graph validation, the
-//! plan, and a solve in an arena of exactly the planned size, under a small work budget.
+//! plan, and a solve in an arena of exactly the planned size, under a small work budget; for a
+//! connected graph, the host's path too (analyses lent from outside the arena), bit for bit.
 //!
 //! Numbers come from [`Num`], which favours the dangerous ones: NaN, infinities, zero, huge and
 //! tiny magnitudes, and exact copies (degenerate geometry: identical poses, repeated edges). Any
@@ -12,8 +13,10 @@ use libfuzzer_sys::fuzz_target;
 use sesync_core::g2o::unit_quaternion;
 use sesync_core::graph::rotation::planar_rotation;
 use sesync_core::plan::Plan;
-use sesync_core::solver::{solve, Options, Report, Status};
-use sesync_core::trust_region::WorkLimits;
+use sesync_core::solver::{
+    orders_len, solve, solve_lent, HeldAnalyses, Options, Report, SolveError, Status,
+};
+use sesync_core::trust_region::{NoClock, WorkLimits};
 use sesync_core::{Arena, Edge, Graph, Pose};
 
 /// A number that is often an edge case.
@@ -111,7 +114,10 @@ fn check(report: &Report, opts: &Options, graph: &Graph<'_>, poses: &[Pose]) {
     }
     let d = graph.d();
     for p in &poses[..graph.n()] {
-        assert!(p.rotation(d)[..d * d].iter().all(|x| x.is_finite()), "{p:?}");
+        assert!(
+            p.rotation(d)[..d * d].iter().all(|x| x.is_finite()),
+            "{p:?}"
+        );
     }
 }
 
@@ -177,4 +183,62 @@ fuzz_target!(|input: Input| {
             assert_eq!(hw.bytes(), expected.bytes(), "{report:?}");
         }
     }
+    if plan.components == 1 {
+        let ours = result.map(|(r, _)| (r, poses));
+        lent_solve_is_the_same(&graph, &opts, &mut scratch, ours);
+    }
 });
+
+/// The host's path (the held analyses made once outside the arena and lent to the solve) gives
+/// core's solve's result bit for bit, in an arena of its own plan, reaching exactly its peak.
+fn lent_solve_is_the_same(
+    graph: &Graph<'_>,
+    opts: &Options,
+    scratch: &mut Arena<'_>,
+    core: Result<(Report, Vec<Pose>), SolveError>,
+) {
+    let (d, n) = (graph.d(), graph.n());
+    let mut orders = vec![0u32; orders_len(d, n)];
+    let mut slots = vec![0.0; HeldAnalyses::slots_req(graph, opts).buffer_len()];
+    let mut slot_arena = Arena::new(&mut slots);
+    let mut rows = [vec![], vec![], vec![]];
+    let mut buffers = rows.iter_mut();
+    let mut rows_for = |len: usize| {
+        let buf = buffers.next()?;
+        *buf = vec![0u32; len];
+        Some(buf.as_mut_slice())
+    };
+    let lent = HeldAnalyses::make(
+        graph,
+        opts,
+        &mut orders,
+        &mut slot_arena,
+        scratch,
+        &mut rows_for,
+    )
+    .expect("core's plan made these analyses");
+    let plan = Plan::compute_lent(graph, opts, &lent, scratch).expect("core's plan succeeded");
+    let mut f = vec![0.0; plan.total.buffer_len()];
+    let mut arena = Arena::new(&mut f);
+    let mut poses = vec![Pose::identity(d); n];
+    let out = solve_lent(
+        graph,
+        opts,
+        &mut arena,
+        &mut [],
+        &mut poses,
+        &mut [],
+        &mut NoClock,
+        Some(&lent),
+    );
+    match (core, out) {
+        (Ok((want, want_poses)), Ok((got, _))) => {
+            assert_eq!(format!("{want:?}"), format!("{got:?}"));
+            assert_eq!(format!("{want_poses:?}"), format!("{poses:?}"));
+            let hw = arena.high_water();
+            assert_eq!(Some(hw), plan.expected_high_water(&got), "{got:?}");
+        }
+        (Err(a), Err(b)) => assert_eq!(format!("{a:?}"), format!("{b:?}")),
+        (a, b) => panic!("core {a:?}, lent {b:?}"),
+    }
+}
