@@ -339,6 +339,12 @@ fn info_shows_the_plan_a_solve_allocates() {
     assert!(first < bytes, "{info}");
     let firmware = info["plan_bytes"]["firmware_defaults"].as_u64().unwrap();
     assert!(firmware > 0 && firmware != bytes, "{info}");
+    // Firmware's is core's plan (analyses in the arena), as the firmware simulator allocates.
+    let loaded = sesync_std::read_graph(&f, &sesync_std::ReadOptions::default()).unwrap();
+    let g = loaded.graph();
+    let fw = sesync_core::solver::Options::firmware(g.d());
+    let core_plan = sesync_std::solve::plan_graph_as_firmware(&g, &fw).unwrap();
+    assert_eq!(firmware, core_plan.bytes() as u64, "{info}");
     let text = ok(&run(&["info", p(&f)], &[]));
     assert!(
         text.contains(&format!(

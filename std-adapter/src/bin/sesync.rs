@@ -278,8 +278,14 @@ fn info(args: &InfoArgs) -> Result<String, String> {
     ];
     let mut plans = Vec::new();
     for (label, opts) in &columns {
-        let plan = sesync_std::solve::plan_graph(&g, opts)
-            .map_err(|e| format!("{}: {}", args.file.display(), describe_solve_error(&e)))?;
+        // Firmware makes its analyses in the arena (core's plan); the host lends them.
+        let plan = if *label == "firmware_defaults" {
+            sesync_std::solve::plan_graph_as_firmware(&g, opts)
+        } else {
+            sesync_std::solve::plan_graph(&g, opts)
+        };
+        let plan =
+            plan.map_err(|e| format!("{}: {}", args.file.display(), describe_solve_error(&e)))?;
         plans.push((*label, plan.bytes(), opts.r_max));
     }
     if args.json {
