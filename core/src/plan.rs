@@ -173,7 +173,7 @@ impl Plan {
 
     /// The plan of a solve of connected `graph` with `opts` that borrows `lent` (made for them:
     /// [`HeldAnalyses::make`]): the arena holds no analysis the solve holds and no order, and
-    /// `lent` counts `orders` (the caller's buffer of [`Plan::orders_len`]) and the analyses.
+    /// `lent` counts the orders and the analyses ([`HeldAnalyses::kept`]).
     /// Only the analyses a solve does not hold are made here, in `scratch`, to be measured.
     pub fn compute_lent(
         graph: &Graph<'_>,
@@ -224,7 +224,7 @@ impl Plan {
             components: 1,
             r_max: opts.r_max,
             bookkeeping: Req::idx(2 * n),
-            lent: Req::idx(Self::orders_len(d, n)).and(lent.kept()),
+            lent: lent.kept(),
             ..Plan::default()
         };
         let mut by_rank = [Req::EMPTY; crate::dense::MAX_SMALL + 1];
@@ -235,11 +235,6 @@ impl Plan {
         }
         plan.finish(fp, by_rank, opts);
         Ok(plan)
-    }
-
-    /// Entries of the orders a connected graph of n poses lends ([`HeldAnalyses::make`]).
-    pub fn orders_len(d: usize, n: usize) -> usize {
-        crate::solver::orders_len(d, n)
     }
 
     /// The totals by rank (bookkeeping added), the largest component's footprint and factors.

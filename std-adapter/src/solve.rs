@@ -116,7 +116,7 @@ fn planned<'h>(
         slots,
         rows,
     } = storage;
-    *orders = vec![0u32; Plan::orders_len(d, n)];
+    *orders = vec![0u32; HeldAnalyses::orders_len(graph, opts)];
     *slots = vec![0.0f64; HeldAnalyses::slots_req(graph, opts).buffer_len()];
     let mut slot_arena = Arena::new(slots);
     let mut buffers = rows.iter_mut();

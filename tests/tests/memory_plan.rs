@@ -351,7 +351,7 @@ fn the_host_workspace_is_the_first_ranks_unless_the_staircase_climbs() {
 /// other edges or other options are errors, not panics.
 #[test]
 fn a_solve_that_borrows_the_plans_analyses_is_the_same_solve_in_a_smaller_arena() {
-    use sesync_core::solver::{orders_len, solve_lent, HeldAnalyses};
+    use sesync_core::solver::{solve_lent, HeldAnalyses};
     use sesync_core::trust_region::NoClock;
     for name in FIXTURES {
         let loaded = fixture(name);
@@ -369,7 +369,7 @@ fn a_solve_that_borrows_the_plans_analyses_is_the_same_solve_in_a_smaller_arena(
             let want = want.unwrap();
             let mut sf = vec![0.0; Plan::scratch_req(d, n, m).buffer_len()];
             let mut scratch = Arena::new(&mut sf);
-            let mut orders = vec![0u32; orders_len(d, n)];
+            let mut orders = vec![0u32; HeldAnalyses::orders_len(&g, &opts)];
             let mut slots = vec![0.0; HeldAnalyses::slots_req(&g, &opts).buffer_len()];
             let mut slot_arena = Arena::new(&mut slots);
             let mut rows = [vec![], vec![], vec![]];
@@ -393,11 +393,9 @@ fn a_solve_that_borrows_the_plans_analyses_is_the_same_solve_in_a_smaller_arena(
                 plan.total.idx < own.total.idx,
                 "{case}: {plan:?} vs {own:?}"
             );
-            assert_eq!(
-                plan.lent,
-                Req::idx(orders_len(d, n)).and(lent.kept()),
-                "{case}"
-            );
+            // What moved out of the arena is what the arena's analyses held: no more in all.
+            assert_eq!(plan.lent, lent.kept(), "{case}");
+            assert!(plan.bytes() <= own.bytes(), "{case}: {plan:?} vs {own:?}");
             let run = |g: &Graph<'_>, opts: &Options, lent: &HeldAnalyses<'_>| {
                 let mut f = vec![0.0; plan.total.buffer_len()];
                 let mut arena = Arena::new(&mut f);

@@ -57,6 +57,8 @@ pub struct HeldAnalyses<'h> {
     pub(super) cert: CertificateAnalysis<'h>,
     /// What each held analysis keeps (slots and L's rows), for reports.
     kept: Req,
+    /// Entries of the orders ([`Self::orders_len`]).
+    orders: usize,
 }
 
 impl<'h> HeldAnalyses<'h> {
@@ -75,9 +77,21 @@ impl<'h> HeldAnalyses<'h> {
         })
     }
 
+    /// Entries of the orders [`Self::make`] writes for `graph` with `opts`: translational (n),
+    /// rotational (d n, only when its analysis is held) and certificate ((d + 1) n, also when
+    /// only its order is held), in that order.
+    pub fn orders_len(graph: &Graph<'_>, opts: &Options) -> usize {
+        let (d, n) = (graph.d(), graph.n());
+        let rot = if Held::of(opts).rotational {
+            kind_dim(Kind::Rotational, d, n)
+        } else {
+            0
+        };
+        kind_dim(Kind::Translational, d, n) + rot + kind_dim(Kind::Certificate, d, n)
+    }
+
     /// The analyses `opts` holds for `graph`, each in its AMD order: the orders into `orders`
-    /// ([`super::orders_len`] entries: translational, rotational, certificate; the certificate's
-    /// is made even when only it is held, the rotational one only when its analysis is held),
+    /// ([`Self::orders_len`] entries),
     /// the trees into `slots`, L's rows into the slices `rows_for` returns (one call per held
     /// analysis, with its length); patterns and the orderings' scratch in `scratch`.
     pub fn make(
@@ -89,7 +103,7 @@ impl<'h> HeldAnalyses<'h> {
         rows_for: &mut dyn FnMut(usize) -> Option<&'h mut [u32]>,
     ) -> Result<Self, SolveError> {
         let (d, n, edges) = (graph.d(), graph.n(), graph.edges());
-        let want = super::orders_len(d, n);
+        let want = Self::orders_len(graph, opts);
         if orders.len() != want {
             return Err(SolveError::Output {
                 needed: want,
@@ -98,7 +112,9 @@ impl<'h> HeldAnalyses<'h> {
         }
         let held = Held::of(opts);
         let (t, rest) = orders.split_at_mut(kind_dim(Kind::Translational, d, n));
-        let (r, c) = rest.split_at_mut(kind_dim(Kind::Rotational, d, n));
+        let (r, c) = rest.split_at_mut(
+            want - kind_dim(Kind::Translational, d, n) - kind_dim(Kind::Certificate, d, n),
+        );
         let mut make = |kind, perm| {
             let keep = held.keeps_pattern(kind);
             Analysis::make_lent(kind, d, n, edges, keep, perm, slots, scratch, rows_for)
@@ -123,6 +139,7 @@ impl<'h> HeldAnalyses<'h> {
             rot,
             cert,
             kept: Req::EMPTY,
+            orders: want,
         };
         lent.kept = lent.analyses().fold(Req::EMPTY, |r, a| {
             let s = a.symbolic;
@@ -161,10 +178,10 @@ impl<'h> HeldAnalyses<'h> {
             .flatten()
     }
 
-    /// What the lent analyses keep outside the arena (their trees and L's rows; the orders are
-    /// the caller's buffer).
+    /// What the lent analyses keep outside the arena: their trees and L's rows, and the orders
+    /// (the caller's buffer).
     pub fn kept(&self) -> Req {
-        self.kept
+        self.kept.and(Req::idx(self.orders))
     }
 
     /// The certificate's order.

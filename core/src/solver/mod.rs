@@ -40,7 +40,6 @@ pub use lent::HeldAnalyses;
 pub use memory::{Footprint, Phase};
 pub use options::{Initialization, Options, Preconditioner};
 pub use report::{Report, Status, Timings};
-pub use setup::orders_len;
 
 use crate::graph::{Graph, Pose};
 use crate::staircase::{riemannian_staircase, StairEnd};

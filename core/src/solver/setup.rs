@@ -55,15 +55,6 @@ pub(super) enum CertificateAnalysis<'a> {
     Order(&'a [u32]),
 }
 
-/// Entries of a connected graph's three orders (n poses): translational (n), rotational (d n) and
-/// certificate ((d + 1) n), in that order.
-pub fn orders_len(d: usize, n: usize) -> usize {
-    [Kind::Translational, Kind::Rotational, Kind::Certificate]
-        .iter()
-        .map(|&k| kind_dim(k, d, n))
-        .sum()
-}
-
 /// The Q~ products' analysis and what the preconditioner needs, from [`Persistent::initialize`].
 pub(super) struct Initialized {
     /// Bound on ||L_r^-1 V_r|| (the certificate's rigorous floor).

@@ -14,7 +14,7 @@ use sesync_core::g2o::unit_quaternion;
 use sesync_core::graph::rotation::planar_rotation;
 use sesync_core::plan::Plan;
 use sesync_core::solver::{
-    orders_len, solve, solve_lent, HeldAnalyses, Options, Report, SolveError, Status,
+    solve, solve_lent, HeldAnalyses, Options, Report, SolveError, Status,
 };
 use sesync_core::trust_region::{NoClock, WorkLimits};
 use sesync_core::{Arena, Edge, Graph, Pose};
@@ -198,7 +198,7 @@ fn lent_solve_is_the_same(
     core: Result<(Report, Vec<Pose>), SolveError>,
 ) {
     let (d, n) = (graph.d(), graph.n());
-    let mut orders = vec![0u32; orders_len(d, n)];
+    let mut orders = vec![0u32; HeldAnalyses::orders_len(graph, opts)];
     let mut slots = vec![0.0; HeldAnalyses::slots_req(graph, opts).buffer_len()];
     let mut slot_arena = Arena::new(&mut slots);
     let mut rows = [vec![], vec![], vec![]];
