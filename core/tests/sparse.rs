@@ -254,7 +254,8 @@ fn check_matrix(m: &Sym, ordering: Ordering<'_>, rng: &mut Rng) {
         let xd = m.a.clone().cholesky().expect("spd").solve(&b);
         let xs = DMatrix::from_fn(n, nrhs, |r, c| x[r * nrhs + c]);
         assert!(rel(&xs, &xd) < 1e-10, "solve {}", rel(&xs, &xd));
-        // Pieces compose to the same thing.
+        // Pieces compose to the same thing, bit for bit (the whole solve folds D^{-1} into the
+        // backward pass, with the same products).
         let mut y = vec![0.0; n * nrhs];
         let b_rm: Vec<f64> = (0..n * nrhs).map(|t| b[(t / nrhs, t % nrhs)]).collect();
         permute_rows(&sym, &b_rm, &mut y, nrhs).unwrap();
@@ -264,7 +265,7 @@ fn check_matrix(m: &Sym, ordering: Ordering<'_>, rng: &mut Rng) {
         let mut z = vec![0.0; n * nrhs];
         unpermute_rows(&sym, &y, &mut z, nrhs).unwrap();
         for (p, q) in z.iter().zip(&x) {
-            assert!((p - q).abs() <= 1e-12 * (1.0 + q.abs()));
+            assert_eq!(p.to_bits(), q.to_bits(), "nrhs {nrhs}: {p} vs {q}");
         }
         // Every width (the fixed-width kernels for 2 to 10, the general loop beyond) solves each
         // column exactly as the one-column solve does: the same operations in the same order.

@@ -68,12 +68,26 @@ fn forward_fixed<const W: usize>(lp: &[u32], li: LRows<'_>, lx: &[f64], n: usize
     }
 }
 
-/// `Y <- L^{-T} Y` for W right-hand sides (see [`forward_fixed`]).
-fn backward_fixed<const W: usize>(lp: &[u32], li: LRows<'_>, lx: &[f64], n: usize, y: &mut [f64]) {
+/// `Y <- L^{-T} Y` for W right-hand sides (see [`forward_fixed`]); with `d_inv` (n entries; empty:
+/// none) `Y <- L^{-T} D^{-1} Y`, each row scaled just before its substitution: the same products
+/// as a separate pass over Y, one pass fewer.
+fn backward_fixed<const W: usize>(
+    lp: &[u32],
+    li: LRows<'_>,
+    lx: &[f64],
+    n: usize,
+    y: &mut [f64],
+    d_inv: &[f64],
+) {
     let (rows, _) = y.as_chunks_mut::<W>();
     let (start, ri) = li.parts();
     for j in (0..n).rev() {
         let mut s = rows[j];
+        if let Some(&dj) = d_inv.get(j) {
+            for v in &mut s {
+                *v *= dj;
+            }
+        }
         let range = lp[j] as usize..lp[j + 1] as usize;
         let at = start[j] as usize;
         let col = &ri[at..at + range.len()];
@@ -123,8 +137,13 @@ impl NumericCholesky<'_> {
         };
         permute_rows(sym, x, w, nrhs)?;
         self.solve_l_in_place(sym, w, nrhs)?;
-        self.solve_d_in_place(sym, w, nrhs)?;
-        self.solve_lt_in_place(sym, w, nrhs)?;
+        // D^{-1} folded into the backward pass where a fixed-width kernel runs.
+        let (lp, li, lx, n) = (sym.l_col_ptr(), sym.l_rows(), &self.store[..], self.n);
+        let fused = with_width!(nrhs, backward_fixed, lp, li, lx, n, w, &self.d_inv[..]);
+        if fused.is_none() {
+            self.solve_d_in_place(sym, w, nrhs)?;
+            self.solve_lt_in_place(sym, w, nrhs)?;
+        }
         unpermute_rows(sym, w, x, nrhs)
     }
 
@@ -207,7 +226,16 @@ impl NumericCholesky<'_> {
             }
             return Ok(());
         }
-        if let Some(()) = with_width!(nrhs, backward_fixed, lp, li, &self.store[..], self.n, y) {
+        if let Some(()) = with_width!(
+            nrhs,
+            backward_fixed,
+            lp,
+            li,
+            &self.store[..],
+            self.n,
+            y,
+            &[]
+        ) {
             return Ok(());
         }
         for j in (0..self.n).rev() {
