@@ -501,6 +501,20 @@ fn compact_analysis_fills_in_place() {
     assert_eq!(sym.position(n, 0), None);
     num.factor_filled(&sym, &mut scratch(sym.n())).unwrap();
     assert_eq!(reference, (num.d().to_vec(), num.l_values().to_vec()));
+    // Every later fill starts from zeros again (only the first one, on the arena's zeros, skips
+    // zeroing), after a factorization or after another fill: filled the same, the factor is the
+    // same, bit for bit.
+    for _ in 0..2 {
+        let (pos, c) = num.fill_target(&sym);
+        assert!(c.iter().all(|&x| x == 0.0), "a refill starts from zeros");
+        for j in 0..n {
+            for p in cp[j] as usize..cp[j + 1] as usize {
+                c[pos.position(ri[p] as usize, j).unwrap()] = v[p];
+            }
+        }
+    }
+    num.factor_filled(&sym, &mut scratch(sym.n())).unwrap();
+    assert_eq!(reference, (num.d().to_vec(), num.l_values().to_vec()));
 }
 
 /// The original column the dense LDL^T of P A P^T first fails at.

@@ -33,6 +33,9 @@ pub struct NumericCholesky<'a> {
     pub(super) a_copy: &'a mut [f64],
     /// Whether the last [`Self::factor`] succeeded (solves need it).
     pub(super) factored: bool,
+    /// Whether `store` holds only zeros, as the arena carved it (nothing written since): the
+    /// first fill then need not zero it again.
+    pub(super) zeroed: bool,
 }
 
 impl<'a> NumericCholesky<'a> {
@@ -104,8 +107,18 @@ impl<'a> NumericCholesky<'a> {
             d_inv: arena.f64s(if solves { n } else { 0 })?,
             a_copy: arena.f64s(if keep_a { nnz_a } else { 0 })?,
             factored: false,
+            zeroed: true,
         };
         Ok(num)
+    }
+
+    /// Zeros the storage before a fill, unless it is still as carved (the arena hands out zeros),
+    /// and marks it written: whatever is filled next is all it holds.
+    fn zero_store(&mut self) {
+        if !self.zeroed {
+            self.store.fill(0.0);
+        }
+        self.zeroed = false;
     }
 
     /// Errors unless this factor was made for `sym`'s shape.
@@ -167,7 +180,7 @@ impl<'a> NumericCholesky<'a> {
         sym: &SymbolicCholesky<'s>,
     ) -> (LPositions<'s>, &'s mut [f64]) {
         self.factored = false;
-        self.store.fill(0.0);
+        self.zero_store();
         (
             LPositions {
                 iperm: sym.iperm(),
@@ -187,6 +200,7 @@ impl<'a> NumericCholesky<'a> {
     ) -> Result<(), SparseError> {
         self.check_symbolic(sym)?;
         self.factored = false;
+        self.zeroed = false;
         let mut w = Work::split(scratch, self.n)?.0;
         w.mark.fill(NONE);
         w.y.fill(0.0);
@@ -228,7 +242,7 @@ impl<'a> NumericCholesky<'a> {
 
     /// Copies A's values (entry order of the analysed A) to their places in the storage.
     fn scatter(&mut self, sym: &SymbolicCholesky<'_>, a_values: &[f64]) -> Result<(), SparseError> {
-        self.store.fill(0.0);
+        self.zero_store();
         let c = sym
             .permuted_pattern()
             .ok_or(SparseError::SymbolicMismatch)?;
@@ -371,6 +385,7 @@ impl<'a> NumericCholesky<'a> {
     /// used by the solves is not updated.
     #[doc(hidden)]
     pub fn factor_values_mut(&mut self) -> (&mut [f64], &mut [f64]) {
+        self.zeroed = false;
         self.store.split_at_mut(self.nnz_l())
     }
 

@@ -34,6 +34,7 @@ impl NumericCholesky<'_> {
     ) -> Result<(), SparseError> {
         self.check_symbolic(sym)?;
         self.factored = false;
+        self.zeroed = false;
         let w = Work::split(scratch, self.n)?.0;
         if !self.a_copy.is_empty() {
             self.copy_filled_a(sym)?;
