@@ -5,6 +5,10 @@
 //! [`crate::solver::memory`], which the solve itself uses to carve its scopes: the plan is the
 //! maximum over the phases, not their sum, and a solve's high-water mark is the plan's peak for
 //! the rank it reached ([`Footprint::peak`]).
+//!
+//! A host, which can hold memory outside the arena, instead makes the held analyses once
+//! ([`HeldAnalyses::make`]) and plans a solve that borrows them ([`Plan::compute_lent`]): nothing
+//! is analysed twice, and the arena is smaller by exactly what the analyses keep.
 
 use crate::error::{Buffer, GraphError};
 use crate::graph::{connected_components, extract_component, Edge, Graph};
