@@ -68,9 +68,11 @@ fn forward_fixed<const W: usize>(lp: &[u32], li: LRows<'_>, lx: &[f64], n: usize
     }
 }
 
-/// `Y <- L^{-T} Y` for W right-hand sides (see [`forward_fixed`]); with `d_inv` (n entries; empty:
+/// `Y <- L^{-T} Y` for W right-hand sides (see [`forward_fixed`]). With `d_inv` (n entries; empty:
 /// none) `Y <- L^{-T} D^{-1} Y`, each row scaled just before its substitution: the same products
-/// as a separate pass over Y, one pass fewer.
+/// as a separate pass over Y. With `out` (n rows; empty: none) each finished row is also written
+/// to `out[perm[j]]`, as [`unpermute_rows`] would: one pass over Y fewer for each.
+#[allow(clippy::too_many_arguments)]
 fn backward_fixed<const W: usize>(
     lp: &[u32],
     li: LRows<'_>,
@@ -78,8 +80,11 @@ fn backward_fixed<const W: usize>(
     n: usize,
     y: &mut [f64],
     d_inv: &[f64],
+    out: &mut [f64],
+    perm: &[u32],
 ) {
     let (rows, _) = y.as_chunks_mut::<W>();
+    let (out, _) = out.as_chunks_mut::<W>();
     let (start, ri) = li.parts();
     for j in (0..n).rev() {
         let mut s = rows[j];
@@ -98,6 +103,9 @@ fn backward_fixed<const W: usize>(
             }
         }
         rows[j] = s;
+        if let (Some(&p), false) = (perm.get(j), out.is_empty()) {
+            out[p as usize] = s;
+        }
     }
 }
 
@@ -137,13 +145,16 @@ impl NumericCholesky<'_> {
         };
         permute_rows(sym, x, w, nrhs)?;
         self.solve_l_in_place(sym, w, nrhs)?;
-        // D^{-1} folded into the backward pass where a fixed-width kernel runs.
+        // D^{-1} and the unpermutation folded into the backward pass where a fixed-width kernel
+        // runs (x is n x nrhs and perm a permutation of 0..n: both checked above).
         let (lp, li, lx, n) = (sym.l_col_ptr(), sym.l_rows(), &self.store[..], self.n);
-        let fused = with_width!(nrhs, backward_fixed, lp, li, lx, n, w, &self.d_inv[..]);
-        if fused.is_none() {
-            self.solve_d_in_place(sym, w, nrhs)?;
-            self.solve_lt_in_place(sym, w, nrhs)?;
+        let (d_inv, perm) = (&self.d_inv[..], sym.perm());
+        let fused = with_width!(nrhs, backward_fixed, lp, li, lx, n, w, d_inv, x, perm);
+        if fused.is_some() {
+            return Ok(());
         }
+        self.solve_d_in_place(sym, w, nrhs)?;
+        self.solve_lt_in_place(sym, w, nrhs)?;
         unpermute_rows(sym, w, x, nrhs)
     }
 
@@ -226,16 +237,8 @@ impl NumericCholesky<'_> {
             }
             return Ok(());
         }
-        if let Some(()) = with_width!(
-            nrhs,
-            backward_fixed,
-            lp,
-            li,
-            &self.store[..],
-            self.n,
-            y,
-            &[]
-        ) {
+        let (lx, n) = (&self.store[..], self.n);
+        if let Some(()) = with_width!(nrhs, backward_fixed, lp, li, lx, n, y, &[], &mut [], &[]) {
             return Ok(());
         }
         for j in (0..self.n).rev() {
