@@ -77,10 +77,37 @@ pub fn plan_graph_as_firmware(graph: &Graph<'_>, opts: &Options) -> Result<Plan,
 /// Host buffers of what a solve borrows: the orders, the analyses' trees and L's rows (one
 /// buffer per held analysis, sized when its tree is made).
 #[derive(Default)]
-struct LentStorage {
+pub struct LentStorage {
     orders: Vec<u32>,
     slots: Vec<f64>,
     rows: [Vec<u32>; 3],
+}
+
+impl LentStorage {
+    /// The analyses `opts` holds for `graph`, made once in these buffers
+    /// ([`HeldAnalyses::make`]; patterns and orderings in `scratch`), to lend to its solve.
+    pub fn make<'h>(
+        &'h mut self,
+        graph: &'h Graph<'_>,
+        opts: &Options,
+        scratch: &mut Arena<'_>,
+    ) -> Result<HeldAnalyses<'h>, SolveError> {
+        let LentStorage {
+            orders,
+            slots,
+            rows,
+        } = self;
+        *orders = vec![0u32; HeldAnalyses::orders_len(graph, opts)];
+        *slots = vec![0.0f64; HeldAnalyses::slots_req(graph, opts).buffer_len()];
+        let mut slot_arena = Arena::new(slots);
+        let mut buffers = rows.iter_mut();
+        let mut rows_for = |len: usize| {
+            let buf = buffers.next()?;
+            *buf = vec![0u32; len];
+            Some(buf.as_mut_slice())
+        };
+        HeldAnalyses::make(graph, opts, orders, &mut slot_arena, scratch, &mut rows_for)
+    }
 }
 
 /// A plan, the edge scratch it was computed with (the solve reuses it) and the analyses lent.
@@ -111,28 +138,7 @@ fn planned<'h>(
             lent: None,
         });
     }
-    let LentStorage {
-        orders,
-        slots,
-        rows,
-    } = storage;
-    *orders = vec![0u32; HeldAnalyses::orders_len(graph, opts)];
-    *slots = vec![0.0f64; HeldAnalyses::slots_req(graph, opts).buffer_len()];
-    let mut slot_arena = Arena::new(slots);
-    let mut buffers = rows.iter_mut();
-    let mut rows_for = |len: usize| {
-        let buf = buffers.next()?;
-        *buf = vec![0u32; len];
-        Some(buf.as_mut_slice())
-    };
-    let lent = HeldAnalyses::make(
-        graph,
-        opts,
-        orders,
-        &mut slot_arena,
-        &mut scratch,
-        &mut rows_for,
-    )?;
+    let lent = storage.make(graph, opts, &mut scratch)?;
     let plan = Plan::compute_lent(graph, opts, &lent, &mut scratch)?;
     Ok(Planned {
         plan,

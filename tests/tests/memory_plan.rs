@@ -369,25 +369,8 @@ fn a_solve_that_borrows_the_plans_analyses_is_the_same_solve_in_a_smaller_arena(
             let want = want.unwrap();
             let mut sf = vec![0.0; Plan::scratch_req(d, n, m).buffer_len()];
             let mut scratch = Arena::new(&mut sf);
-            let mut orders = vec![0u32; HeldAnalyses::orders_len(&g, &opts)];
-            let mut slots = vec![0.0; HeldAnalyses::slots_req(&g, &opts).buffer_len()];
-            let mut slot_arena = Arena::new(&mut slots);
-            let mut rows = [vec![], vec![], vec![]];
-            let mut buffers = rows.iter_mut();
-            let mut rows_for = |len: usize| {
-                let buf = buffers.next()?;
-                *buf = vec![0u32; len];
-                Some(buf.as_mut_slice())
-            };
-            let lent = HeldAnalyses::make(
-                &g,
-                &opts,
-                &mut orders,
-                &mut slot_arena,
-                &mut scratch,
-                &mut rows_for,
-            )
-            .unwrap();
+            let mut storage = sesync_std::solve::LentStorage::default();
+            let lent = storage.make(&g, &opts, &mut scratch).unwrap();
             let plan = Plan::compute_lent(&g, &opts, &lent, &mut scratch).unwrap();
             assert!(
                 plan.total.idx < own.total.idx,

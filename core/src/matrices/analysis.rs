@@ -198,7 +198,8 @@ impl<'a> Analysis<'a> {
     /// analysis borrows), the tree and L's column pointers to `slots` ([`Self::slots_req`]), and
     /// L's rows to the slice `rows_for` returns for their length, known only once the tree is.
     /// A's pattern is built once and C (its permutation) kept in `scratch` from the tree to L's
-    /// rows, which the arena's analysis, built in scopes, rebuilds. The same analysis as
+    /// rows, which the arena's analysis, built in scopes, rebuilds; `scratch` is a scope the
+    /// caller releases (what is carved there stays until then). The same analysis as
     /// [`Self::order`] then [`Self::new_ordered`].
     #[allow(clippy::too_many_arguments)]
     pub fn make_lent(
@@ -212,58 +213,28 @@ impl<'a> Analysis<'a> {
         scratch: &mut Arena<'_>,
         rows_for: &mut dyn FnMut(usize) -> Option<&'a mut [u32]>,
     ) -> Result<Self, MatrixError> {
-        let mut s = scratch.scope();
-        let out = Self::lent_in(
-            kind,
-            d,
-            n,
-            edges,
-            keep_pattern,
-            perm,
-            slots,
-            &mut s,
-            rows_for,
-        );
-        let peak = s.high_water();
-        scratch.absorb(peak);
-        out
-    }
-
-    /// [`Self::make_lent`] in a scope `s` of its scratch.
-    #[allow(clippy::too_many_arguments)]
-    fn lent_in(
-        kind: Kind,
-        d: usize,
-        n: usize,
-        edges: &[Edge],
-        keep_pattern: bool,
-        perm: &'a mut [u32],
-        slots: &mut Arena<'a>,
-        s: &mut Arena<'_>,
-        rows_for: &mut dyn FnMut(usize) -> Option<&'a mut [u32]>,
-    ) -> Result<Self, MatrixError> {
-        let pattern = build_pattern(kind, d, n, edges, s)?;
+        let pattern = build_pattern(kind, d, n, edges, scratch)?;
         let a = pattern.with_values(&[]);
         {
-            let mut o = s.scope();
+            let mut o = scratch.scope();
             let ordered = crate::sparse::amd::order(&a, perm, &mut o);
             let peak = o.high_water();
-            s.absorb(peak);
+            scratch.absorb(peak);
             ordered?;
         }
         let perm: &'a [u32] = perm;
         let nnz = if keep_pattern { a.nnz() } else { 0 };
         let kept = kept_of(keep_pattern);
         let slots = SymbolicSlots::carve_lent(kind_dim(kind, d, n), nnz, kept, perm, slots)?;
-        let (tree, c) = slots.analyze_keeping_c(a, Ordering::Given(perm), s)?;
+        let (tree, c) = slots.analyze_keeping_c(a, Ordering::Given(perm), scratch)?;
         let len = tree.rows_len();
         let rows = rows_for(len).ok_or(SparseError::DimensionMismatch {
             expected: len,
             found: 0,
         })?;
         let symbolic = match c {
-            Some(c) => tree.finish_from_c(c, rows, s)?,
-            None => tree.finish(a, rows, s)?,
+            Some(c) => tree.finish_from_c(c, rows, scratch)?,
+            None => tree.finish(a, rows, scratch)?,
         };
         Ok(Analysis { kind, symbolic })
     }

@@ -117,7 +117,12 @@ impl<'h> HeldAnalyses<'h> {
         );
         let mut make = |kind, perm| {
             let keep = held.keeps_pattern(kind);
-            Analysis::make_lent(kind, d, n, edges, keep, perm, slots, scratch, rows_for)
+            // Each analysis' pattern and C live in a scope of their own.
+            let mut s = scratch.scope();
+            let made = Analysis::make_lent(kind, d, n, edges, keep, perm, slots, &mut s, rows_for);
+            let peak = s.high_water();
+            scratch.absorb(peak);
+            made
         };
         let trans = make(Kind::Translational, t)?;
         let rot = match held.rotational {

@@ -2,7 +2,8 @@
 //! [`crate::Arena`] sized by a `*_req` function, and never panics on numeric input.
 //!
 //! Pipeline: [`csc`] (borrowed CSC, pattern validation) -> [`amd`] (fill-reducing order) ->
-//! [`etree`] (elimination tree, column counts) -> [`symbolic`] (permuted pattern, L's columns) ->
+//! [`etree`] (elimination tree, column counts) -> [`symbolic`] (permuted pattern, L's columns;
+//! made in stages: slots, tree, rows) ->
 //! [`numeric`] (LDL^T storage; up-looking kernel) and [`supernodal`] (the factorization) -> [`solve`] (multi-RHS triangular solves, row-major).
 
 pub mod amd;
@@ -12,6 +13,7 @@ mod lrows;
 pub mod numeric;
 mod permute;
 pub mod solve;
+mod staged;
 pub mod supernodal;
 pub mod symbolic;
 mod work;
