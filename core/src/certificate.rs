@@ -177,6 +177,53 @@ impl<'a> EigScratch<'a> {
     }
 }
 
+/// When [`min_eigenpair`] stops, besides its iteration limit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EigStop {
+    /// Converged: ||S x - theta x|| <= rel_tol * (the largest |Ritz value| seen).
+    pub rel_tol: f64,
+    /// Usable: theta < `below` and its last decrease was at most `stall` |theta|.
+    pub below: f64,
+    /// See `below`.
+    pub stall: f64,
+}
+
+impl EigStop {
+    /// Stop on the residual tolerance only.
+    pub const fn residual(rel_tol: f64) -> Self {
+        EigStop {
+            rel_tol,
+            below: f64::NEG_INFINITY,
+            stall: 0.0,
+        }
+    }
+
+    /// For a saddle escape after S + eta I failed to factor (so lambda_min(S) < -eta): a Ritz
+    /// value below -eta / 2 is a usable direction (the reference's rule); waiting until it has
+    /// stopped improving (a decrease of at most `stall` |theta| per iteration: within about 20%
+    /// of lambda_min at stall 0.03 and a convergence rate of 0.85) keeps the escape step long.
+    pub fn escape(eta: f64, rel_tol: f64, stall: f64) -> Self {
+        EigStop {
+            rel_tol,
+            below: -0.5 * eta,
+            stall,
+        }
+    }
+}
+
+/// Why the eigen-solver stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EigEnd {
+    /// The residual tolerance was met.
+    Converged,
+    /// A usable Ritz value stopped improving ([`EigStop::below`]).
+    Usable,
+    /// The iteration limit (or the wall-time budget) ran out.
+    Limit,
+    /// The search space collapsed (no new directions).
+    Exhausted,
+}
+
 /// Outcome of the eigen-solver.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EigResult {
@@ -184,8 +231,8 @@ pub struct EigResult {
     pub theta: f64,
     /// Residual norm ||S x - theta x|| of its vector.
     pub residual: f64,
-    /// Whether the residual tolerance was met.
-    pub converged: bool,
+    /// Why it stopped.
+    pub end: EigEnd,
     /// Iterations used.
     pub iterations: u64,
 }
@@ -285,8 +332,8 @@ fn s_product_in<Pr: Problem>(
 
 /// Smallest eigenpair of S = Q~ - Lambda by block LOBPCG (Knyazev 2001) with the block size of the
 /// scratch, preconditioned with the problem's preconditioner, from a seeded random start. Only the
-/// smallest Ritz pair is wanted (the saddle-escape direction); the others accelerate it.
-/// `max_iterations` is a hard limit.
+/// smallest Ritz pair is wanted (the saddle-escape direction); the others accelerate it. It stops
+/// as `stop` says; `max_iterations` is a hard limit.
 ///
 /// Long (about 160 lines) because the algorithm is: one LOBPCG iteration (residuals, their
 /// preconditioning and orthonormalization, Rayleigh-Ritz on [X, W, P], the update of X and P) is
@@ -298,7 +345,7 @@ pub fn min_eigenpair<Pr: Problem>(
     d: usize,
     n: usize,
     max_iterations: u64,
-    rel_tol: f64,
+    stop: EigStop,
     seed: u64,
     counters: &mut Counters,
     s: &mut EigScratch<'_>,
@@ -330,6 +377,7 @@ pub fn min_eigenpair<Pr: Problem>(
     let mut np = 0usize;
     let mut iterations = 0u64;
     let mut scale: f64 = 0.0;
+    let mut previous = f64::INFINITY;
     loop {
         let theta = dot_in(buf, at(X, 0, b, len), at(AX, 0, b, len), len);
         // Residuals r_k = S x_k - theta_k x_k into W (the first is the one that must converge).
@@ -345,19 +393,23 @@ pub fn min_eigenpair<Pr: Problem>(
         if !theta.is_finite() || !residual.is_finite() {
             return Err(OptError::NonFinite);
         }
-        if residual <= rel_tol * scale.max(1e-300) {
+        // Rayleigh-Ritz keeps X in the basis, so theta never increases.
+        let stalled = previous - theta <= stop.stall * libm::fabs(theta);
+        previous = theta;
+        let end = if residual <= stop.rel_tol * scale.max(1e-300) {
+            Some(EigEnd::Converged)
+        } else if theta < stop.below && stalled {
+            Some(EigEnd::Usable)
+        } else if iterations >= max_iterations || problem.out_of_time() {
+            Some(EigEnd::Limit)
+        } else {
+            None
+        };
+        if let Some(end) = end {
             return Ok(EigResult {
                 theta,
                 residual,
-                converged: true,
-                iterations,
-            });
-        }
-        if iterations >= max_iterations || problem.out_of_time() {
-            return Ok(EigResult {
-                theta,
-                residual,
-                converged: false,
+                end,
                 iterations,
             });
         }
@@ -400,7 +452,7 @@ pub fn min_eigenpair<Pr: Problem>(
             return Ok(EigResult {
                 theta,
                 residual,
-                converged: false,
+                end: EigEnd::Exhausted,
                 iterations,
             });
         }

@@ -39,6 +39,8 @@ pub struct StairOptions {
     pub eig_max_iterations: u64,
     /// Eigen-solver relative residual tolerance.
     pub eig_tol: f64,
+    /// Eigen-solver stall fraction for a usable direction ([`crate::certificate::EigStop`]).
+    pub eig_stall: f64,
     /// Seed of the eigen-solver start.
     pub seed: u64,
 }

@@ -4,7 +4,9 @@
 //! preconditioner is applied), and `max_iterations` as a hard limit.
 
 use nalgebra::{DMatrix, DVector};
-use sesync_core::certificate::{eig_req, min_eigenpair, EigResult, EigScratch, MAX_EIG_BLOCK};
+use sesync_core::certificate::{
+    eig_req, min_eigenpair, EigEnd, EigResult, EigScratch, EigStop, MAX_EIG_BLOCK,
+};
 use sesync_core::stiefel::{Rng, Shape};
 use sesync_core::trust_region::{Counters, OptError, Problem};
 use sesync_core::workspace::Arena;
@@ -81,7 +83,7 @@ fn run(
     (d, n): (usize, usize),
     b: usize,
     max_iterations: u64,
-    rel_tol: f64,
+    stop: EigStop,
 ) -> (EigResult, Vec<f64>, Counters) {
     let mut f = vec![0.0; eig_req(d, n, b).f64s];
     let mut arena = Arena::new(&mut f);
@@ -93,7 +95,7 @@ fn run(
         d,
         n,
         max_iterations,
-        rel_tol,
+        stop,
         7,
         &mut counters,
         &mut scratch,
@@ -138,9 +140,9 @@ fn smallest_eigenpair_for_every_block_size() {
     for b in 1..=MAX_EIG_BLOCK {
         let mut p = DenseProblem::new(q.clone());
         let tol = 1e-10;
-        let (r, x, c) = run(&mut p, &lambda, (d, n), b, 10_000, tol);
+        let (r, x, c) = run(&mut p, &lambda, (d, n), b, 10_000, EigStop::residual(tol));
         let x = DVector::from_vec(x);
-        assert!(r.converged, "block {b}: not converged ({r:?})");
+        assert_eq!(r.end, EigEnd::Converged, "block {b}: not converged ({r:?})");
         assert!(
             r.iterations > 0,
             "block {b}: a random start is not converged"
@@ -199,8 +201,8 @@ fn larger_blocks_need_no_more_iterations_on_a_cluster() {
     let mut iterations = vec![];
     for b in 1..=MAX_EIG_BLOCK {
         let mut p = DenseProblem::new(q.clone());
-        let (r, _, _) = run(&mut p, &lambda, (d, n), b, 100_000, 1e-9);
-        assert!(r.converged, "block {b}: {r:?}");
+        let (r, _, _) = run(&mut p, &lambda, (d, n), b, 100_000, EigStop::residual(1e-9));
+        assert_eq!(r.end, EigEnd::Converged, "block {b}: {r:?}");
         assert!((r.theta - lmin).abs() <= 1e-8, "block {b}: {}", r.theta);
         iterations.push(r.iterations);
     }
@@ -224,17 +226,31 @@ fn the_preconditioner_is_applied() {
     let (d, n) = CLUSTER;
     let (q, lambda, lmin) = clustered(9);
     let mut plain = DenseProblem::new(q.clone());
-    let (r0, _, _) = run(&mut plain, &lambda, (d, n), 1, 100_000, 1e-9);
+    let (r0, _, _) = run(
+        &mut plain,
+        &lambda,
+        (d, n),
+        1,
+        100_000,
+        EigStop::residual(1e-9),
+    );
     // (Q - sigma I)^-1 with sigma below the spectrum: SPD, and nearly inverse iteration.
     let shifted = &q - DMatrix::identity(d * n, d * n) * (lmin - 0.05);
     let mut pre = DenseProblem::new(q.clone());
     pre.precon = Some(shifted.cholesky().expect("SPD").inverse());
-    let (r1, _, _) = run(&mut pre, &lambda, (d, n), 1, 100_000, 1e-9);
+    let (r1, _, _) = run(
+        &mut pre,
+        &lambda,
+        (d, n),
+        1,
+        100_000,
+        EigStop::residual(1e-9),
+    );
     println!(
         "block 1: {} iterations plain, {} preconditioned",
         r0.iterations, r1.iterations
     );
-    assert!(r0.converged && r1.converged);
+    assert!(r0.end == EigEnd::Converged && r1.end == EigEnd::Converged);
     assert!((r1.theta - lmin).abs() <= 1e-8);
     assert!(
         2 * r1.iterations < r0.iterations,
@@ -251,13 +267,72 @@ fn max_iterations_is_a_hard_limit() {
     for b in 1..=MAX_EIG_BLOCK {
         for max in [0u64, 1, 7] {
             let mut p = DenseProblem::new(q.clone());
-            let (r, _, c) = run(&mut p, &lambda, (d, n), b, max, 1e-12);
+            let (r, _, c) = run(&mut p, &lambda, (d, n), b, max, EigStop::residual(1e-12));
             assert_eq!(r.iterations, max, "block {b}, limit {max}");
-            assert!(!r.converged, "block {b}, limit {max}");
+            assert_eq!(r.end, EigEnd::Limit, "block {b}, limit {max}");
             assert_eq!(c.eig_iterations, max, "block {b}, limit {max}");
             assert!(c.q_products <= b as u64 * (1 + max));
             assert!(r.theta.is_finite() && r.residual > 0.0);
         }
+    }
+}
+
+/// The escape rule stops at a usable Ritz value (below -eta / 2) once it has stopped improving,
+/// long before the residual converges, and within the promised distance of lambda_min; with a
+/// threshold below lambda_min it never fires and the residual rule decides.
+#[test]
+fn usable_direction_stops_early() {
+    let (d, n) = CLUSTER;
+    let (q, lambda, lmin) = clustered(5);
+    let full = run(
+        &mut DenseProblem::new(q.clone()),
+        &lambda,
+        (d, n),
+        2,
+        100_000,
+        EigStop::residual(1e-12),
+    )
+    .0;
+    assert_eq!(full.end, EigEnd::Converged);
+    for b in 1..=MAX_EIG_BLOCK {
+        let eta = 0.2;
+        let stop = EigStop::escape(eta, 1e-12, 0.03);
+        let (r, x, _) = run(
+            &mut DenseProblem::new(q.clone()),
+            &lambda,
+            (d, n),
+            b,
+            100_000,
+            stop,
+        );
+        println!("block {b}: {r:?} (lambda_min {lmin})");
+        assert_eq!(r.end, EigEnd::Usable, "block {b}");
+        assert!(
+            r.theta < -0.5 * eta && r.theta >= lmin - 1e-12,
+            "block {b}: {}",
+            r.theta
+        );
+        assert!(
+            r.theta - lmin <= 0.2 * r.theta.abs(),
+            "block {b}: {} vs {lmin}",
+            r.theta
+        );
+        // theta is the Rayleigh quotient of the returned unit vector.
+        let x = DVector::from_vec(x);
+        assert!((x.dot(&(&q * &x)) - r.theta).abs() <= 1e-12 * q.abs().max());
+        if b == 2 {
+            assert!(r.iterations < full.iterations, "{r:?} vs {full:?}");
+        }
+        let never = EigStop::escape(-4.0 * lmin, 1e-9, 0.03);
+        let (r, _, _) = run(
+            &mut DenseProblem::new(q.clone()),
+            &lambda,
+            (d, n),
+            b,
+            100_000,
+            never,
+        );
+        assert_eq!(r.end, EigEnd::Converged, "block {b}");
     }
 }
 

@@ -47,6 +47,10 @@ pub struct Options {
     pub eig_max_iterations: u64,
     /// Eigen-solver relative residual tolerance.
     pub eig_tol: f64,
+    /// The saddle escape's eigen-solver also stops once its Ritz value is below -eta / 2 and
+    /// decreased by at most this fraction of itself in its last iteration (0: only on a converged
+    /// residual; see [`crate::certificate::EigStop::escape`]).
+    pub eig_stall: f64,
     /// LOBPCG block size (1 ..= [`crate::certificate::MAX_EIG_BLOCK`]); larger blocks converge in
     /// fewer iterations at more products and memory per iteration.
     pub eig_block_size: usize,
@@ -96,6 +100,7 @@ impl Default for Options {
             gap_abs_tol: 1e-9,
             eig_max_iterations: 1000,
             eig_tol: 1e-4,
+            eig_stall: 0.03,
             eig_block_size: 2,
             polish_rounds: 3,
             seed: 0x5e5e_5e5e,
@@ -160,6 +165,9 @@ impl Options {
         if self.eig_block_size == 0 || self.eig_block_size > crate::certificate::MAX_EIG_BLOCK {
             return Err(SolveError::BadOptions("eig_block_size must be in [1, 5]"));
         }
+        if !(self.eig_stall >= 0.0 && self.eig_stall.is_finite()) {
+            return Err(SolveError::BadOptions("eig_stall must be finite and >= 0"));
+        }
         if !(self.rtr.initial_radius > 0.0) {
             return Err(SolveError::BadOptions("initial radius must be > 0"));
         }
@@ -177,6 +185,7 @@ impl Options {
             limits: self.limits,
             eig_max_iterations: self.eig_max_iterations,
             eig_tol: self.eig_tol,
+            eig_stall: self.eig_stall,
             seed: self.seed,
         }
     }

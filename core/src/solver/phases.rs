@@ -5,7 +5,7 @@
 use super::bounds::{aimed_shift, enough_floor, Certificate, Proof};
 use super::setup::{data_matrices, CertificateAnalysis};
 use super::{Options, Preconditioner, SolveError};
-use crate::certificate::{min_eigenpair, test_shift, EigScratch, ShiftTest};
+use crate::certificate::{min_eigenpair, test_shift, EigScratch, EigStop, ShiftTest};
 use crate::graph::Edge;
 use crate::matrices::{objective, Analysis, CertificateData, Factor, Kind};
 use crate::problem::{factor_preconditioner, Clock, SeSync, SolveEvent};
@@ -355,8 +355,9 @@ impl Levels for Phases<'_, '_, '_> {
                 // along is a smallest eigenpair LOBPCG missed: start once more from another block,
                 // within the same budget and scratch.
                 let mut run = |budget: u64, seed: u64, counters: &mut Counters| {
-                    let (tol, e) = (opts.eig_tol, &mut eig);
-                    min_eigenpair(&mut problem, lambda, d, n, budget, tol, seed, counters, e)
+                    let stop = EigStop::escape(opts.eta, opts.eig_tol, opts.eig_stall);
+                    let e = &mut eig;
+                    min_eigenpair(&mut problem, lambda, d, n, budget, stop, seed, counters, e)
                 };
                 let seed = opts.seed ^ r as u64;
                 let mut res = run(eig_budget, seed, counters)?;

@@ -82,6 +82,10 @@ struct SolverArgs {
     /// LOBPCG block size for the saddle-escape eigen-solver (1 to 5).
     #[arg(long, default_value_t = Options::default().eig_block_size)]
     eig_block: usize,
+    /// The saddle escape's eigen-solver stops once its Ritz value is below -eta / 2 and fell by at
+    /// most this fraction of itself in one iteration (0: only on a converged residual).
+    #[arg(long, default_value_t = Options::default().eig_stall)]
+    eig_stall: f64,
     /// Also prove the bound rigorously in floating point (Schur complement amplification
     /// included): up to this many more factorizations of the certificate matrix (shifts eta,
     /// 4 eta, 16 eta, ...), reported as rigorous_lower_bound and rigorous_certified.
@@ -108,6 +112,7 @@ impl SolverArgs {
             eta: self.eta,
             gap_tol: self.gap_tol,
             eig_block_size: self.eig_block,
+            eig_stall: self.eig_stall,
             preconditioner: self.preconditioner,
             rigorous_tries: self.rigorous,
             residual_copy: self.residual_copy,
