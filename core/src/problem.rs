@@ -145,13 +145,19 @@ pub enum Preconditioner {
     RegularizedCholesky,
 }
 
+/// Power iterations for the regularization's lambda_max: a scale, not a value to converge on. After
+/// 8 the estimate is 0.78-0.97 of lambda_max on the datasets (sphere2500 lowest, intel highest;
+/// 0.98-1.0 after 30), and every dataset takes the same trust-region steps and HVPs as with 30,
+/// for 22 fewer products with L(G~rho) (4% of intel's instructions).
+pub const SHIFT_POWER_ITERATIONS: usize = 8;
+
 /// The regularization of the Cholesky preconditioner: lambda_max(L(G~rho)) / 1e6 (the reference's),
-/// lambda_max by power iteration, falling back to the Gershgorin bound if the estimate is not
-/// positive. `scratch` needs 2 d n entries.
+/// lambda_max estimated by [`SHIFT_POWER_ITERATIONS`] of power iteration, falling back to the
+/// Gershgorin bound if the estimate is not positive. `scratch` needs 2 d n entries.
 pub fn regularization_shift(d: usize, n: usize, edges: &[Edge], scratch: &mut [f64]) -> f64 {
     let estimate = {
         let (v, w) = scratch.split_at_mut(d * n);
-        connection_laplacian_lambda_max(d, n, edges, 30, v, w)
+        connection_laplacian_lambda_max(d, n, edges, SHIFT_POWER_ITERATIONS, v, w)
     };
     let lam_max = if estimate > 0.0 && estimate.is_finite() {
         estimate

@@ -9,6 +9,7 @@ use sesync_core::matrices::{
     fill_certificate, fill_rotational, fill_translational, objective, CertificateData,
     DataMatrices, Factor, Kind, PIN,
 };
+use sesync_core::problem::regularization_shift;
 use sesync_core::sparse::LPositions;
 use sesync_core::stiefel::{project_tangent, Shape};
 use sesync_core::Arena;
@@ -321,5 +322,38 @@ fn incidence_t_tilde_and_omega_match_dense() {
         lw.row_mut(PIN).fill(0.0);
         lw.column_mut(PIN).fill(0.0);
         assert!(mat_rel(&lap, &lw) < 1e-12);
+    }
+}
+
+/// The preconditioner's regularization is lambda_max(L(G~rho)) / 1e6 with lambda_max from a few
+/// power iterations: a lower estimate (a Rayleigh quotient), and within a factor of two of it on
+/// random graphs and on cubes and grids (the datasets: 0.78-0.97).
+#[test]
+fn regularization_shift_is_a_fraction_of_lambda_max() {
+    let mut graphs: Vec<(usize, usize, Vec<sesync_core::Edge>)> = cases()
+        .into_iter()
+        .map(|(d, n, extra, par, seed)| {
+            (d, n, random_graph(d, n, extra, 20.0, 50.0, seed, par).edges)
+        })
+        .collect();
+    for (d, side) in [(3usize, 6usize), (2, 16)] {
+        let c = sesync_std::gen::cube(&sesync_std::gen::CubeParams::new(d, side, 1));
+        graphs.push((d, c.n, c.edges));
+    }
+    for (d, n, e) in &graphs {
+        let lam = dense::connection_laplacian(*d, *n, e)
+            .symmetric_eigen()
+            .eigenvalues
+            .max();
+        let mut scratch = vec![0.0; 2 * d * n];
+        let est = regularization_shift(*d, *n, e, &mut scratch) * 1e6;
+        println!(
+            "d {d} n {n}: estimate {est:.6e}, lambda_max {lam:.6e} ({:.3})",
+            est / lam
+        );
+        assert!(
+            est <= lam * (1.0 + 1e-9) && est >= 0.5 * lam,
+            "d {d} n {n}: {est} vs {lam}"
+        );
     }
 }

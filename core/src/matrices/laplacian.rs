@@ -239,7 +239,7 @@ fn product_dr<const D: usize, const R: usize>(edges: &[Edge], y: &[f64], out: &m
 
 /// An estimate of lambda_max(L(G~rho)) by power iteration (the reference's regularization scale
 /// for the preconditioner), from a deterministic start; `v`, `w` need d n entries each. Any
-/// positive value is a valid regularization; this one matches the reference's choice.
+/// positive value is a valid regularization; lambda_max / 1e6 is the reference's scale.
 pub fn connection_laplacian_lambda_max(
     d: usize,
     n: usize,
