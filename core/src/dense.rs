@@ -23,20 +23,25 @@ pub enum DenseError {
 }
 
 /// Eigen-decomposition of the symmetric k x k matrix `a` (column-major, first k*k entries, only
-/// read). Eigenvalues in decreasing order go to `w[..k]`, eigenvectors to the columns of `v`.
+/// read). Eigenvalues in decreasing order go to `w[..k]`, eigenvectors to the columns of `v` (k x k,
+/// column-major, its first k*k entries); shorter `w` or `v` are `TooLarge`.
 ///
 /// About 100 lines because the algorithm is: cyclic Jacobi sweeps with Rutishauser's rotations on
 /// one local copy, then the eigenpairs sorted.
-pub fn sym_eig(
-    a: &[f64],
-    k: usize,
-    w: &mut [f64; MAX_SMALL],
-    v: &mut [f64; MAX_SMALL * MAX_SMALL],
-) -> Result<(), DenseError> {
-    if k > MAX_SMALL || a.len() < k * k {
+pub fn sym_eig(a: &[f64], k: usize, w: &mut [f64], v: &mut [f64]) -> Result<(), DenseError> {
+    if k > MAX_SMALL || a.len() < k * k || w.len() < k || v.len() < k * k {
         return Err(DenseError::TooLarge);
     }
-    let mut m = [0.0f64; MAX_SMALL * MAX_SMALL];
+    // The working copy on a buffer of the order's size: the d x d blocks of retraction and rounding
+    // (most calls) need not clear 2 KiB each.
+    let mut small = [0.0f64; MAX_D * MAX_D];
+    let mut large;
+    let m: &mut [f64] = if k <= MAX_D {
+        &mut small[..k * k]
+    } else {
+        large = [0.0f64; MAX_SMALL * MAX_SMALL];
+        &mut large[..k * k]
+    };
     let mut scale: f64 = 0.0;
     for c in 0..k {
         for r in 0..k {
@@ -49,7 +54,7 @@ pub fn sym_eig(
             scale = scale.max(libm::fabs(x));
         }
     }
-    v.fill(0.0);
+    v[..k * k].fill(0.0);
     for c in 0..k {
         v[c * k + c] = 1.0;
     }
@@ -157,8 +162,8 @@ pub fn stiefel_projection(
         return Err(DenseError::TooLarge);
     }
     let g = gram(a, r, d);
-    let mut w = [0.0; MAX_SMALL];
-    let mut v = [0.0; MAX_SMALL * MAX_SMALL];
+    let mut w = [0.0; MAX_D];
+    let mut v = [0.0; MAX_D * MAX_D];
     sym_eig(&g[..d * d], d, &mut w, &mut v)?;
     // Relative to the largest singular value: below this the block has lost rank.
     if !(w[d - 1] > w[0] * 1e-24) || w[d - 1] <= 0.0 {
@@ -210,8 +215,8 @@ pub fn nearest_rotation(m: &[f64], d: usize, out: &mut [f64]) -> Result<(), Dens
     // singular direction is completed by a cross product / orthogonal complement so a rank-deficient
     // input still yields a rotation.
     let g = gram(m, d, d);
-    let mut w = [0.0; MAX_SMALL];
-    let mut v = [0.0; MAX_SMALL * MAX_SMALL];
+    let mut w = [0.0; MAX_D];
+    let mut v = [0.0; MAX_D * MAX_D];
     sym_eig(&g[..d * d], d, &mut w, &mut v)?;
     let mut vv = [0.0f64; MAX_D * MAX_D];
     for c in 0..d {
