@@ -157,6 +157,14 @@ fn bad_options_are_typed_errors() {
             gap_tol: -1.0,
             ..Options::default()
         },
+        Options {
+            eig_stall: -0.01,
+            ..Options::default()
+        },
+        Options {
+            eig_stall: f64::NAN,
+            ..Options::default()
+        },
     ] {
         assert!(matches!(
             solve_graph(&graph, &opts),
