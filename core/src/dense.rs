@@ -26,22 +26,38 @@ pub enum DenseError {
 /// read). Eigenvalues in decreasing order go to `w[..k]`, eigenvectors to the columns of `v` (k x k,
 /// column-major, its first k*k entries); shorter `w` or `v` are `TooLarge`.
 ///
-/// About 100 lines because the algorithm is: cyclic Jacobi sweeps with Rutishauser's rotations on
-/// one local copy, then the eigenpairs sorted.
+/// The working copy lives on a buffer of the order's size, in a frame of its own for the large
+/// orders: the d x d blocks of retraction and rounding (most calls, and all of them on firmware at
+/// rank d) neither clear 2 KiB each nor carry it on the stack.
 pub fn sym_eig(a: &[f64], k: usize, w: &mut [f64], v: &mut [f64]) -> Result<(), DenseError> {
     if k > MAX_SMALL || a.len() < k * k || w.len() < k || v.len() < k * k {
         return Err(DenseError::TooLarge);
     }
-    // The working copy on a buffer of the order's size: the d x d blocks of retraction and rounding
-    // (most calls) need not clear 2 KiB each.
-    let mut small = [0.0f64; MAX_D * MAX_D];
-    let mut large;
-    let m: &mut [f64] = if k <= MAX_D {
-        &mut small[..k * k]
+    if k <= MAX_D {
+        jacobi(a, k, w, v, &mut [0.0f64; MAX_D * MAX_D])
     } else {
-        large = [0.0f64; MAX_SMALL * MAX_SMALL];
-        &mut large[..k * k]
-    };
+        jacobi_large(a, k, w, v)
+    }
+}
+
+/// [`jacobi`] with a working copy of up to [`MAX_SMALL`]^2 entries.
+#[inline(never)]
+fn jacobi_large(a: &[f64], k: usize, w: &mut [f64], v: &mut [f64]) -> Result<(), DenseError> {
+    jacobi(a, k, w, v, &mut [0.0f64; MAX_SMALL * MAX_SMALL])
+}
+
+/// [`sym_eig`] on the working copy `m` (at least k*k entries; the caller checked the lengths).
+///
+/// About 100 lines because the algorithm is: cyclic Jacobi sweeps with Rutishauser's rotations on
+/// one local copy, then the eigenpairs sorted.
+fn jacobi(
+    a: &[f64],
+    k: usize,
+    w: &mut [f64],
+    v: &mut [f64],
+    m: &mut [f64],
+) -> Result<(), DenseError> {
+    let m = &mut m[..k * k];
     let mut scale: f64 = 0.0;
     for c in 0..k {
         for r in 0..k {
