@@ -177,20 +177,34 @@ pub(super) fn verify_and_round(
         // blocks (evaluated last), as the escape needs.
         if verified && !closed && !floor_bound && bound.shift_limited && shape_now.r < stair.r_max {
             kept = Some((estimate.bound, estimate.sdp_value, estimate.solution_rank));
-            if let Some(up) = lift(phases, y, shape_now, sdp_value, stair, counters)? {
-                *shape = up;
-                (fresh, polish, last_eta) = (false, 0, f64::INFINITY);
-                continue;
+            match lift(phases, y, shape_now, sdp_value, stair, counters)? {
+                Lift::Up(up) => {
+                    *shape = up;
+                    (fresh, polish, last_eta) = (false, 0, f64::INFINITY);
+                    continue;
+                }
+                Lift::Failed => estimate.final_escape = true,
+                // No escape scope was opened: the high-water has none of its memory.
+                Lift::NoBudget => {}
             }
-            estimate.final_escape = true;
         }
         return Ok(estimate);
     }
 }
 
+/// What [`lift`] did.
+enum Lift {
+    /// Escaped and optimized at this shape.
+    Up(Shape),
+    /// Tried (the escape's memory was used) and found no usable direction.
+    Failed,
+    /// Not tried: no eigen-solver or other budget left.
+    NoBudget,
+}
+
 /// Escape the saddle at `y` (rank `shape.r`, F = `f0`) to rank r + 1 along the eigenvector of
-/// the most negative curvature of S and optimize there, within the budgets. Returns the new shape,
-/// or `None` (no usable direction, or no budget): `y` then still holds the point of rank r.
+/// the most negative curvature of S and optimize there, within the budgets. Unless it went up,
+/// `y` still holds the point of rank r.
 fn lift(
     phases: &mut Phases<'_, '_, '_>,
     y: &mut [f64],
@@ -198,7 +212,7 @@ fn lift(
     f0: f64,
     stair: &StairOptions,
     counters: &mut Counters,
-) -> Result<Option<Shape>, SolveError> {
+) -> Result<Lift, SolveError> {
     let eig_budget = stair.eig_max_iterations.min(
         stair
             .limits
@@ -206,7 +220,7 @@ fn lift(
             .saturating_sub(counters.eig_iterations),
     );
     if eig_budget == 0 || !budget_left(phases, counters, &stair.limits) {
-        return Ok(None);
+        return Ok(Lift::NoBudget);
     }
     match phases.escape(y, shape, f0, stair, eig_budget, counters)? {
         Escape::Lifted { grad_norm, .. } => {
@@ -218,9 +232,9 @@ fn lift(
             rtr.grad_tol = rtr.grad_tol.min(0.1 * grad_norm);
             counters.staircase_levels += 1;
             phases.optimize(y, up, &rtr, counters)?;
-            Ok(Some(up))
+            Ok(Lift::Up(up))
         }
-        Escape::Failed { .. } => Ok(None),
+        Escape::Failed { .. } => Ok(Lift::Failed),
     }
 }
 
