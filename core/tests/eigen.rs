@@ -180,6 +180,9 @@ fn smallest_eigenpair_for_every_block_size() {
     }
 }
 
+/// The residual rule of the clustered problems.
+const TIGHT: EigStop = EigStop::residual(1e-9);
+
 /// Poses and dimension of the clustered problems.
 const CLUSTER: (usize, usize) = (2, 100);
 
@@ -201,7 +204,7 @@ fn larger_blocks_need_no_more_iterations_on_a_cluster() {
     let mut iterations = vec![];
     for b in 1..=MAX_EIG_BLOCK {
         let mut p = DenseProblem::new(q.clone());
-        let (r, _, _) = run(&mut p, &lambda, (d, n), b, 100_000, EigStop::residual(1e-9));
+        let (r, _, _) = run(&mut p, &lambda, (d, n), b, 100_000, TIGHT);
         assert_eq!(r.end, EigEnd::Converged, "block {b}: {r:?}");
         assert!((r.theta - lmin).abs() <= 1e-8, "block {b}: {}", r.theta);
         iterations.push(r.iterations);
@@ -226,26 +229,12 @@ fn the_preconditioner_is_applied() {
     let (d, n) = CLUSTER;
     let (q, lambda, lmin) = clustered(9);
     let mut plain = DenseProblem::new(q.clone());
-    let (r0, _, _) = run(
-        &mut plain,
-        &lambda,
-        (d, n),
-        1,
-        100_000,
-        EigStop::residual(1e-9),
-    );
+    let (r0, _, _) = run(&mut plain, &lambda, (d, n), 1, 100_000, TIGHT);
     // (Q - sigma I)^-1 with sigma below the spectrum: SPD, and nearly inverse iteration.
     let shifted = &q - DMatrix::identity(d * n, d * n) * (lmin - 0.05);
     let mut pre = DenseProblem::new(q.clone());
     pre.precon = Some(shifted.cholesky().expect("SPD").inverse());
-    let (r1, _, _) = run(
-        &mut pre,
-        &lambda,
-        (d, n),
-        1,
-        100_000,
-        EigStop::residual(1e-9),
-    );
+    let (r1, _, _) = run(&mut pre, &lambda, (d, n), 1, 100_000, TIGHT);
     println!(
         "block 1: {} iterations plain, {} preconditioned",
         r0.iterations, r1.iterations

@@ -354,8 +354,8 @@ impl Levels for Phases<'_, '_, '_> {
                 // The verification proved S + eta I indefinite, so a Ritz value too small to escape
                 // along is a smallest eigenpair LOBPCG missed: start once more from another block,
                 // within the same budget and scratch.
+                let stop = EigStop::escape(opts.eta, opts.eig_tol, opts.eig_stall);
                 let mut run = |budget: u64, seed: u64, counters: &mut Counters| {
-                    let stop = EigStop::escape(opts.eta, opts.eig_tol, opts.eig_stall);
                     let e = &mut eig;
                     min_eigenpair(&mut problem, lambda, d, n, budget, stop, seed, counters, e)
                 };
