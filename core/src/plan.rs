@@ -207,7 +207,7 @@ impl Plan {
         let rot = Kind::Rotational;
         (sizes[1], kept[1], peaks[1]) = match r {
             Some(sz) => (sz, Req::EMPTY, Req::EMPTY),
-            // Not held: made in the chordal initialization's scope, in AMD's order.
+            // Not held: made in the chordal initialization's scope, in its order.
             None => Analysis::measure(rot, d, n, edges, opts.keeps_pattern(rot), scratch)?,
         };
         let cert = Kind::Certificate;

@@ -2,7 +2,7 @@
 //! pattern), made once and held, from which each phase carves its numeric [`Factor`].
 
 use super::factor::{Factor, FactorSizes};
-use super::pattern::{build_pattern, kind_dim, Kind};
+use super::pattern::{build_pattern, kind_dim, pose_pattern, Kind};
 use super::MatrixError;
 use crate::graph::Edge;
 use crate::sparse::{Kept, Ordering, SparseError, SymbolicCholesky, SymbolicSlots, SymbolicTree};
@@ -22,7 +22,7 @@ pub struct Analysis<'a> {
 }
 
 impl<'a> Analysis<'a> {
-    /// Analyse the pattern of `kind` (AMD ordering); only the analysis stays in `arena`. It
+    /// Analyse the pattern of `kind` (in [`Self::order`]); only the analysis stays in `arena`. It
     /// keeps C's pattern only when `keep_pattern` (a factor that keeps a copy of A needs it);
     /// otherwise the pattern is built twice in scratch, for the tree and for L's rows.
     pub fn new(
@@ -133,10 +133,14 @@ impl<'a> Analysis<'a> {
         Ok((sizes, kept, peak))
     }
 
-    /// The AMD order of `kind`'s pattern into `perm` (its order, [`kind_dim`]), for
-    /// [`Self::new_ordered`]; the pattern and the ordering's scratch are built in a scope of
-    /// `arena` and released. The same order as [`Self::new`]'s. Returns that scope's high-water
-    /// mark above what was in use.
+    /// The order of `kind` into `perm` (its order, [`kind_dim`]), for [`Self::new_ordered`]: one
+    /// AMD order of the pose graph ([`pose_pattern`]) with each pose's unknowns eliminated
+    /// together, its rotation's d before its translation. Each of the three matrices is that
+    /// graph with every node replaced by the pose's unknowns, so ordering the n-node graph
+    /// costs a fraction of ordering the matrix (of order up to (d + 1) n, with up to (d + 1)^2
+    /// times the entries) and fills L about as much. The pattern and the ordering's scratch
+    /// are built in a scope of `arena` and released. The order of every analysis made here.
+    /// Returns that scope's high-water mark above what was in use.
     pub fn order(
         kind: Kind,
         d: usize,
@@ -145,14 +149,48 @@ impl<'a> Analysis<'a> {
         perm: &mut [u32],
         arena: &mut Arena<'_>,
     ) -> Result<Req, MatrixError> {
+        let dim = kind_dim(kind, d, n);
+        if perm.len() != dim {
+            return Err(SparseError::DimensionMismatch {
+                expected: dim,
+                found: perm.len(),
+            }
+            .into());
+        }
         let mut s = arena.scope();
         let start = s.in_use();
-        let pattern = build_pattern(kind, d, n, edges, &mut s)?;
-        let out = crate::sparse::amd::order(&pattern.with_values(&[]), perm, &mut s);
+        let out = match pose_pattern(n, edges, &mut s) {
+            Ok(poses) => crate::sparse::amd::order(&poses.with_values(&[]), &mut perm[..n], &mut s)
+                .map_err(MatrixError::Sparse),
+            Err(e) => Err(e.into()),
+        };
         let peak = s.high_water();
         arena.absorb(peak);
-        out.map_err(MatrixError::Sparse)?;
+        out?;
+        expand_order(kind, d, n, perm);
         Ok(peak.minus(start))
+    }
+
+    /// [`Self::order`] of `kind` from the pose order `poses` (the translational order, n
+    /// entries) instead of a new AMD run.
+    pub fn order_from(
+        kind: Kind,
+        d: usize,
+        n: usize,
+        poses: &[u32],
+        perm: &mut [u32],
+    ) -> Result<(), MatrixError> {
+        let dim = kind_dim(kind, d, n);
+        if poses.len() != n || perm.len() != dim {
+            return Err(SparseError::DimensionMismatch {
+                expected: dim,
+                found: perm.len(),
+            }
+            .into());
+        }
+        perm[..n].copy_from_slice(poses);
+        expand_order(kind, d, n, perm);
+        Ok(())
     }
 
     /// The order (AMD, or `perm` lent), tree and L's column pointers of `kind`
@@ -183,7 +221,15 @@ impl<'a> Analysis<'a> {
                 SymbolicSlots::carve_lent(dim, nnz, kept, p, arena)?,
                 Ordering::Given(p),
             ),
-            None => (SymbolicSlots::carve(dim, nnz, kept, arena)?, Ordering::Amd),
+            None => {
+                let p = arena.idx(dim)?;
+                Self::order(kind, d, n, edges, p, arena)?;
+                let p: &'b [u32] = p;
+                (
+                    SymbolicSlots::carve_lent(dim, nnz, kept, p, arena)?,
+                    Ordering::Given(p),
+                )
+            }
         };
         let mut s = arena.scope();
         let pattern = build_pattern(kind, d, n, edges, &mut s)?;
@@ -193,14 +239,14 @@ impl<'a> Analysis<'a> {
         Ok(tree?)
     }
 
-    /// The analysis of `kind` in AMD's order, made in one pass with its storage and its scratch
-    /// apart, for a host that holds it outside the arena: the order goes to `perm` (which the
-    /// analysis borrows), the tree and L's column pointers to `slots` ([`Self::slots_req`]), and
+    /// The analysis of `kind` in the order `perm` ([`Self::order`], which the analysis borrows),
+    /// made in one pass with its storage and its scratch apart, for a host that holds it
+    /// outside the arena: the tree and L's column pointers to `slots` ([`Self::slots_req`]), and
     /// L's rows to the slice `rows_for` returns for their length, known only once the tree is.
     /// A's pattern is built once and C (its permutation) kept in `scratch` from the tree to L's
     /// rows, which the arena's analysis, built in scopes, rebuilds; `scratch` is a scope the
     /// caller releases (what is carved there stays until then). The same analysis as
-    /// [`Self::order`] then [`Self::new_ordered`].
+    /// [`Self::new_ordered`] in `perm`.
     #[allow(clippy::too_many_arguments)]
     pub fn make_lent(
         kind: Kind,
@@ -208,21 +254,13 @@ impl<'a> Analysis<'a> {
         n: usize,
         edges: &[Edge],
         keep_pattern: bool,
-        perm: &'a mut [u32],
+        perm: &'a [u32],
         slots: &mut Arena<'a>,
         scratch: &mut Arena<'_>,
         rows_for: &mut dyn FnMut(usize) -> Option<&'a mut [u32]>,
     ) -> Result<Self, MatrixError> {
         let pattern = build_pattern(kind, d, n, edges, scratch)?;
         let a = pattern.with_values(&[]);
-        {
-            let mut o = scratch.scope();
-            let ordered = crate::sparse::amd::order(&a, perm, &mut o);
-            let peak = o.high_water();
-            scratch.absorb(peak);
-            ordered?;
-        }
-        let perm: &'a [u32] = perm;
         let nnz = if keep_pattern { a.nnz() } else { 0 };
         let kept = kept_of(keep_pattern);
         let slots = SymbolicSlots::carve_lent(kind_dim(kind, d, n), nnz, kept, perm, slots)?;
@@ -291,6 +329,27 @@ impl<'a> Analysis<'a> {
             dim: self.symbolic.n(),
             nnz_a: self.symbolic.nnz_a(),
             nnz_l: self.symbolic.nnz_l(),
+        }
+    }
+}
+
+/// Expands the pose order in `perm[..n]` in place to the order of `kind` (`perm`'s length): pose
+/// k's block of unknowns at pivots w k.. w k + w - 1, w its width (1, d or d + 1), its rotation
+/// first. Backwards, so that pose k is read before its block (from w k >= k on) is written.
+fn expand_order(kind: Kind, d: usize, n: usize, perm: &mut [u32]) {
+    let (w, rot0) = match kind {
+        Kind::Translational => return,
+        Kind::Rotational => (d, 0),
+        Kind::Certificate => (d + 1, n),
+    };
+    for k in (0..n).rev() {
+        let v = perm[k] as usize;
+        let block = &mut perm[w * k..w * k + w];
+        for (a, p) in block.iter_mut().take(d).enumerate() {
+            *p = (rot0 + d * v + a) as u32;
+        }
+        if kind == Kind::Certificate {
+            block[d] = v as u32;
         }
     }
 }

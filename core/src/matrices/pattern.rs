@@ -173,10 +173,65 @@ pub fn build_pattern<'a>(
     edges: &[Edge],
     arena: &mut Arena<'a>,
 ) -> Result<Pattern<'a>, OutOfMemory> {
-    let dim = kind_dim(kind, d, n);
+    let entries = KindEntries { kind, d, n, edges };
+    build(kind_dim(kind, d, n), &entries, arena)
+}
+
+/// The pattern of the pose graph, one node per pose: its diagonal and one entry per edge (no pose
+/// pinned). Each of the three matrices is this graph with every node replaced by its unknowns.
+pub fn pose_pattern<'a>(
+    n: usize,
+    edges: &[Edge],
+    arena: &mut Arena<'a>,
+) -> Result<Pattern<'a>, OutOfMemory> {
+    build(n, &PoseEntries { n, edges }, arena)
+}
+
+/// What generates a pattern's upper entries (duplicates allowed), for [`build`].
+trait Entries {
+    /// Call `f(row, col)` for every entry.
+    fn each(&self, f: impl FnMut(usize, usize));
+}
+
+struct KindEntries<'e> {
+    kind: Kind,
+    d: usize,
+    n: usize,
+    edges: &'e [Edge],
+}
+
+impl Entries for KindEntries<'_> {
+    fn each(&self, f: impl FnMut(usize, usize)) {
+        for_each_entry(self.kind, self.d, self.n, self.edges, f);
+    }
+}
+
+struct PoseEntries<'e> {
+    n: usize,
+    edges: &'e [Edge],
+}
+
+impl Entries for PoseEntries<'_> {
+    fn each(&self, mut f: impl FnMut(usize, usize)) {
+        for k in 0..self.n {
+            f(k, k);
+        }
+        for e in self.edges {
+            f(e.i.min(e.j) as usize, e.i.max(e.j) as usize);
+        }
+    }
+}
+
+/// A pattern of order `dim` with the entries of `entries`: count, fill, then sort and
+/// deduplicate each column. Generic, so that both passes inline the entries' closures.
+fn build<'a>(
+    dim: usize,
+    entries: &impl Entries,
+    arena: &mut Arena<'a>,
+) -> Result<Pattern<'a>, OutOfMemory> {
     let col_ptr = arena.idx(dim + 1)?;
     let mut total = 0usize;
-    for_each_entry(kind, d, n, edges, |_, c| {
+    entries.each(|_, c| {
         col_ptr[c + 1] += 1;
         total += 1;
     });
@@ -185,7 +240,7 @@ pub fn build_pattern<'a>(
     }
     let rows = arena.idx(total)?;
     // Fill using col_ptr[c] as the insertion cursor, then shift back.
-    for_each_entry(kind, d, n, edges, |r, c| {
+    entries.each(|r, c| {
         let p = col_ptr[c] as usize;
         rows[p] = r as u32;
         col_ptr[c] += 1;

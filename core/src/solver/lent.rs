@@ -90,9 +90,9 @@ impl<'h> HeldAnalyses<'h> {
         kind_dim(Kind::Translational, d, n) + rot + kind_dim(Kind::Certificate, d, n)
     }
 
-    /// The analyses `opts` holds for `graph`, each in its AMD order: the orders into `orders`
-    /// ([`Self::orders_len`] entries),
-    /// the trees into `slots`, L's rows into the slices `rows_for` returns (one call per held
+    /// The analyses `opts` holds for `graph`, each in its order ([`Analysis::order`]; one AMD
+    /// run, the pose graph's, which the others expand): the orders into `orders`
+    /// ([`Self::orders_len`] entries), the trees into `slots`, L's rows into the slices `rows_for` returns (one call per held
     /// analysis, with its length); patterns and the orderings' scratch in `scratch`.
     pub fn make(
         graph: &Graph<'h>,
@@ -115,7 +115,10 @@ impl<'h> HeldAnalyses<'h> {
         let (r, c) = rest.split_at_mut(
             want - kind_dim(Kind::Translational, d, n) - kind_dim(Kind::Certificate, d, n),
         );
-        let mut make = |kind, perm| {
+        // One AMD run, the pose graph's (the translational order); the others expand it.
+        Analysis::order(Kind::Translational, d, n, edges, t, scratch)?;
+        let t: &'h [u32] = t;
+        let mut make = |kind, perm: &'h [u32]| {
             let keep = held.keeps_pattern(kind);
             // Each analysis' pattern and C live in a scope of their own.
             let mut s = scratch.scope();
@@ -126,13 +129,17 @@ impl<'h> HeldAnalyses<'h> {
         };
         let trans = make(Kind::Translational, t)?;
         let rot = match held.rotational {
-            true => Some(make(Kind::Rotational, r)?),
+            true => {
+                Analysis::order_from(Kind::Rotational, d, n, t, r)?;
+                Some(make(Kind::Rotational, r)?)
+            }
             false => None,
         };
+        Analysis::order_from(Kind::Certificate, d, n, t, c)?;
+        let c: &'h [u32] = c;
         let cert = if held.certificate {
             CertificateAnalysis::Held(make(Kind::Certificate, c)?)
         } else {
-            Analysis::order(Kind::Certificate, d, n, edges, c, scratch)?;
             CertificateAnalysis::Order(c)
         };
         let mut lent = HeldAnalyses {

@@ -4,7 +4,7 @@
 //!
 //! Held for the whole solve (in this order): the symbolic analyses (indices only) of the
 //! translational matrix, of the rotational one when the Cholesky preconditioner needs it, and of
-//! the certificate matrix, or only its AMD order when each verification makes the analysis in it;
+//! the certificate matrix, or only its order when each verification makes the analysis in it;
 //! the point Y (r_top d n), Lambda (n d^2) and, with the Jacobi preconditioner, its diagonal (n).
 //! Then, one at a time, each phase that makes Q~ products first carves the data matrices for its
 //! rank ([`Footprint::data`]: the translational factor, refactored in the phase, with its solve

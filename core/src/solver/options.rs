@@ -71,7 +71,7 @@ pub struct Options {
     /// `gap_above_tolerance` (`sesync_std::solve::solve_graph`).
     pub residual_copy: bool,
     /// Hold the certificate matrix's symbolic analysis for the whole solve (true), or hold only
-    /// its AMD order (made once) and redo the rest of the analysis in that order inside every
+    /// its order (made once) and redo the rest of the analysis in that order inside every
     /// verification's scope, so that it is not held while the trust region runs: less memory at
     /// the optimize phase's peak, one more analysis (without ordering) per verification. Off in
     /// [`Options::firmware`].

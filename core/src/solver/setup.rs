@@ -50,7 +50,7 @@ pub(super) struct Persistent<'a, 'g> {
 pub(super) enum CertificateAnalysis<'a> {
     /// The whole analysis, made once.
     Held(Analysis<'a>),
-    /// Its AMD order only: each verification makes the analysis in it, in its own scope, and
+    /// Its order only: each verification makes the analysis in it, in its own scope, and
     /// releases it (no ordering run per verification).
     Order(&'a [u32]),
 }
