@@ -32,7 +32,9 @@ pub use laplacian::{
     connection_laplacian_lambda_max, connection_laplacian_norm_bound, connection_laplacian_product,
     fill_rotational, fill_rotational_pinned, fill_translational,
 };
-pub use pattern::{build_pattern, kind_dim, pattern_bound, pattern_req, Kind, Pattern, Positions};
+pub use pattern::{
+    build_pattern, kind_dim, pattern_bound, pattern_req, pose_pattern, Kind, Pattern, Positions,
+};
 
 use crate::error::GraphError;
 use crate::sparse::SparseError;
