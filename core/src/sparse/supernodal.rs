@@ -6,7 +6,8 @@
 //! contiguously. A supernode J is factored in three steps:
 //! 1. every descendant K whose remaining rows reach into J updates it: for each column j of J that
 //!    K has a row in, t = L_K(rows >= j) D_K L_K(j)^T is summed densely over K's columns (one
-//!    contiguous axpy per column of K) and subtracted from column j by a relative index map;
+//!    contiguous axpy per column of K) and subtracted from column j by a relative index map (a
+//!    K of one column, most of them in 2D, subtracts its products directly: the same operations);
 //! 2. J's own columns, left to right: column j minus L(j, c) D_c times column c (c < j in J), a
 //!    contiguous axpy since column j's rows are a suffix of column c's;
 //! 3. J joins the list of the column its first row below the block belongs to.
@@ -83,6 +84,43 @@ impl NumericCholesky<'_> {
                     let r_k = li.col(kf).get(kl - 1 - kf..).ok_or(SparseError::Internal)?;
                     let a = cursor[kf] as usize;
                     let b = a + r_k[a..].iter().take_while(|&&i| (i as usize) < l).count();
+                    if kl == kf + 1 {
+                        // One column: its products go straight to J's columns (the same
+                        // operations as through the accumulator, which adds nothing to one term).
+                        // K's column lies before J's in the storage, the pivots after both.
+                        let pf = lp[f] as usize;
+                        let (lo, rest) = store.split_at_mut(pf);
+                        let (hi, dv) =
+                            rest.split_at_mut(nnz_l.checked_sub(pf).ok_or(SparseError::Internal)?);
+                        let col = lo
+                            .get(lp[kf] as usize..lp[kf + 1] as usize)
+                            .ok_or(SparseError::Internal)?;
+                        let dk = dv[kf];
+                        for jj in a..b {
+                            let j = r_k[jj] as usize;
+                            let s = col[jj] * dk;
+                            let base = lp[j] as usize;
+                            let skip = j - f + 1 + pf;
+                            let rows_j = li.col(j);
+                            dv[j] -= col[jj] * s;
+                            for (&i, &v) in r_k[jj + 1..].iter().zip(&col[jj + 1..]) {
+                                let pos = (base + rel[i as usize] as usize)
+                                    .checked_sub(skip)
+                                    .ok_or(SparseError::Internal)?;
+                                if rows_j.get(pos + pf - base) != Some(&i) {
+                                    return Err(SparseError::Internal);
+                                }
+                                hi[pos] -= v * s;
+                            }
+                        }
+                        cursor[kf] = b as u32;
+                        if let Some(&row) = r_k.get(b) {
+                            next[kf] = head[row as usize];
+                            head[row as usize] = kf as u32;
+                        }
+                        k = k_next;
+                        continue;
+                    }
                     for jj in a..b {
                         let j = r_k[jj] as usize;
                         let m = r_k.len() - jj;
