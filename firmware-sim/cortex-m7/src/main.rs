@@ -54,8 +54,8 @@ const MAX_N: usize = 529;
 const MAX_M: usize = 589;
 
 /// Arena words (8 bytes): the largest plan of the embedded graphs with the image's options, its
-/// planning scratch included (`firmware-sim/tests/cortex_m7.rs` checks this is exactly the plan).
-pub const ARENA_WORDS: usize = 50_331;
+/// planning scratch included (`run-qemu.sh` checks this is exactly the plan: `firmware-sim image`).
+pub const ARENA_WORDS: usize = 50_465;
 
 /// The options the image solves with: the firmware defaults (staircase held at rank d).
 fn options(d: usize) -> Options {
