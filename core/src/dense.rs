@@ -218,9 +218,39 @@ pub fn det(m: &[f64], d: usize) -> f64 {
     }
 }
 
+/// [`nearest_rotation`] in 2D, in closed form: R(theta) maximizes tr(R^T m) = cos theta (a + d) +
+/// sin theta (c - b) for m = [a b; c d], so (cos, sin) is (a + d, c - b) normalized. Halved and
+/// scaled by their larger magnitude first, so neither the sum nor the norm can overflow. When both
+/// vanish (m a scaled reflection, or 0) every rotation is nearest: the identity, as for m = 0.
+fn nearest_rotation_2d(m: &[f64], out: &mut [f64]) {
+    let p = 0.5 * m[0] + 0.5 * m[3];
+    let q = 0.5 * m[1] - 0.5 * m[2];
+    let s = libm::fabs(p).max(libm::fabs(q));
+    let (c, sn) = if s > 0.0 {
+        let (p, q) = (p / s, q / s);
+        let h = libm::sqrt(p * p + q * q);
+        (p / h, q / h)
+    } else {
+        (1.0, 0.0)
+    };
+    out[..4].copy_from_slice(&[c, sn, -sn, c]);
+}
+
 /// NEARESTROTATION of Algorithm 2: the closest element of SO(d) to the d x d matrix `m`
-/// (column-major) in Frobenius norm, U diag(1, .., det(U V^T)) V^T from the SVD m = U S V^T.
+/// (column-major) in Frobenius norm: in closed form for d = 2, else [`nearest_rotation_svd`].
 pub fn nearest_rotation(m: &[f64], d: usize, out: &mut [f64]) -> Result<(), DenseError> {
+    if d == 2 && m.len() >= 4 && out.len() >= 4 {
+        if m[..4].iter().any(|x| !x.is_finite()) {
+            return Err(DenseError::NonFinite);
+        }
+        nearest_rotation_2d(m, out);
+        return Ok(());
+    }
+    nearest_rotation_svd(m, d, out)
+}
+
+/// [`nearest_rotation`] for any d <= 3 by the SVD m = U S V^T: U diag(1, .., det(U V^T)) V^T.
+pub fn nearest_rotation_svd(m: &[f64], d: usize, out: &mut [f64]) -> Result<(), DenseError> {
     if d > MAX_D || m.len() < d * d || out.len() < d * d {
         return Err(DenseError::TooLarge);
     }
