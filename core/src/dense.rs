@@ -178,24 +178,11 @@ pub fn stiefel_projection(
         return Err(DenseError::TooLarge);
     }
     let g = gram(a, r, d);
-    let mut w = [0.0; MAX_D];
-    let mut v = [0.0; MAX_D * MAX_D];
-    sym_eig(&g[..d * d], d, &mut w, &mut v)?;
-    // Relative to the largest singular value: below this the block has lost rank.
-    if !(w[d - 1] > w[0] * 1e-24) || w[d - 1] <= 0.0 {
-        return Err(DenseError::Singular);
-    }
-    // h = (a^T a)^{-1/2} = V diag(w^{-1/2}) V^T
-    let mut h = [0.0f64; MAX_D * MAX_D];
-    for p in 0..d {
-        for q in 0..d {
-            let mut s = 0.0;
-            for l in 0..d {
-                s += v[l * d + p] * v[l * d + q] / libm::sqrt(w[l]);
-            }
-            h[q * d + p] = s;
-        }
-    }
+    let h = if d == 2 {
+        inv_sqrt_2x2(&g)?
+    } else {
+        inv_sqrt_eig(&g, d)?
+    };
     for q in 0..d {
         for i in 0..r {
             let mut s = 0.0;
@@ -206,6 +193,57 @@ pub fn stiefel_projection(
         }
     }
     Ok(())
+}
+
+/// A Gram matrix whose smallest eigenvalue is below this times its largest has lost rank.
+const GRAM_RANK_TOL: f64 = 1e-24;
+
+/// g^{-1/2} for a d x d Gram matrix g, by its eigen-decomposition V diag(w^{-1/2}) V^T.
+fn inv_sqrt_eig(g: &[f64; MAX_D * MAX_D], d: usize) -> Result<[f64; MAX_D * MAX_D], DenseError> {
+    let mut w = [0.0; MAX_D];
+    let mut v = [0.0; MAX_D * MAX_D];
+    sym_eig(&g[..d * d], d, &mut w, &mut v)?;
+    if !(w[d - 1] > w[0] * GRAM_RANK_TOL) || w[d - 1] <= 0.0 {
+        return Err(DenseError::Singular);
+    }
+    let mut h = [0.0f64; MAX_D * MAX_D];
+    for p in 0..d {
+        for q in 0..d {
+            let mut s = 0.0;
+            for l in 0..d {
+                s += v[l * d + p] * v[l * d + q] / libm::sqrt(w[l]);
+            }
+            h[q * d + p] = s;
+        }
+    }
+    Ok(h)
+}
+
+/// g^{-1/2} for a 2 x 2 Gram matrix g (column-major in the first four entries), in closed form:
+/// for c = g / tr g (so that det c cannot underflow), sqrt(c) = (c + s I) / t with s = sqrt(det c),
+/// t = sqrt(1 + 2 s) (Cayley-Hamilton), so g^{-1/2} = adj(c + s I) / (s t sqrt(tr g)). The rank
+/// test is the eigen path's, through lambda_min lambda_max = det c and lambda_max <= 1.
+fn inv_sqrt_2x2(g: &[f64; MAX_D * MAX_D]) -> Result<[f64; MAX_D * MAX_D], DenseError> {
+    let tr = g[0] + g[3];
+    if !tr.is_finite() || g[1..3].iter().any(|x| !x.is_finite()) {
+        return Err(DenseError::NonFinite);
+    }
+    if !(tr > 0.0) {
+        return Err(DenseError::Singular);
+    }
+    let (c00, c01, c11) = (g[0] / tr, 0.5 * (g[1] + g[2]) / tr, g[3] / tr);
+    let det = c00 * c11 - c01 * c01;
+    if !(det > GRAM_RANK_TOL) {
+        return Err(DenseError::Singular);
+    }
+    let s = libm::sqrt(det);
+    let st = s * libm::sqrt(1.0 + 2.0 * s) * libm::sqrt(tr);
+    let mut h = [0.0f64; MAX_D * MAX_D];
+    h[0] = (c11 + s) / st;
+    h[1] = -c01 / st;
+    h[2] = h[1];
+    h[3] = (c00 + s) / st;
+    Ok(h)
 }
 
 /// Determinant of a column-major d x d matrix (d = 2 or 3).

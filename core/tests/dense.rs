@@ -107,3 +107,90 @@ fn closed_form_2d_edge_cases() {
     assert!(nearest_rotation(&[1.0, 0.0, 0.0], 2, &mut out).is_err());
     assert!(nearest_rotation(&[1.0, 0.0, 0.0, 1.0], 2, &mut [0.0; 3]).is_err());
 }
+
+/// The polar factor U of an r x 2 block A is characterized by U^T U = I with U^T A symmetric
+/// positive definite: checked on random blocks over 1e-100..1e100, ill-conditioned ones included.
+#[test]
+fn stiefel_projection_2d_is_the_polar_factor() {
+    use sesync_core::dense::stiefel_projection;
+    let mut rng = Lcg(11);
+    for k in 0..20_000 {
+        let r = 2 + k % 4;
+        let scale = 10f64.powi((k as i32 % 21) * 10 - 100);
+        let mut a = [0.0; 10];
+        for x in &mut a[..2 * r] {
+            *x = rng.next() * scale;
+        }
+        if k % 3 == 0 {
+            // Nearly parallel columns: condition numbers up to about 1e5 (1e10 for the Gram
+            // matrix; near 1e16 no Gram-based method resolves the rank).
+            let eps = 10f64.powi(-((k % 5) as i32));
+            for i in 0..r {
+                a[r + i] = a[i] + eps * a[r + i];
+            }
+        }
+        let a = &a[..2 * r];
+        let mut u = [0.0; 10];
+        stiefel_projection(a, r, 2, &mut u).unwrap_or_else(|e| panic!("case {k}: {a:?}: {e:?}"));
+        let u = &u[..2 * r];
+        let dot = |x: &[f64], p: usize, y: &[f64], q: usize| -> f64 {
+            (0..r).map(|i| x[p * r + i] * y[q * r + i]).sum()
+        };
+        let what = format!("case {k}: r {r}, a = {a:?}");
+        // Through the Gram matrix the error grows with its condition number (as on the eigen
+        // path): kappa <= tr^2 / det.
+        let tr = dot(a, 0, a, 0) + dot(a, 1, a, 1);
+        let g = [
+            dot(a, 0, a, 0) / tr,
+            dot(a, 0, a, 1) / tr,
+            dot(a, 1, a, 1) / tr,
+        ];
+        let kappa = 1.0 / (g[0] * g[2] - g[1] * g[1]);
+        let tol = 1e-15 * kappa.max(1.0);
+        for (p, q) in [(0, 0), (0, 1), (1, 1)] {
+            let want = if p == q { 1.0 } else { 0.0 };
+            let got = dot(u, p, u, q);
+            assert!(
+                (got - want).abs() <= tol,
+                "{what}: U^T U ({p}, {q}) = {got}, tol {tol}"
+            );
+        }
+        let m = [
+            dot(u, 0, a, 0),
+            dot(u, 1, a, 0),
+            dot(u, 0, a, 1),
+            dot(u, 1, a, 1),
+        ];
+        let norm = a.iter().map(|x| x * x).sum::<f64>().sqrt();
+        assert!(
+            (m[1] - m[2]).abs() <= tol * norm,
+            "{what}: U^T A = {m:?} not symmetric"
+        );
+        assert!(
+            m[0] > 0.0 && m[3] > 0.0 && det(&m, 2) > 0.0,
+            "{what}: U^T A = {m:?} not PD"
+        );
+    }
+}
+
+#[test]
+fn stiefel_projection_2d_rank_loss_and_bad_numbers_are_errors() {
+    use sesync_core::dense::stiefel_projection;
+    let mut u = [0.0; 6];
+    // A zero column, parallel columns, and the zero block have lost rank.
+    for a in [
+        [1.0, 2.0, 3.0, 0.0, 0.0, 0.0],
+        [1.0, 2.0, 3.0, 2.0, 4.0, 6.0],
+        [0.0; 6],
+    ] {
+        assert_eq!(
+            stiefel_projection(&a, 3, 2, &mut u),
+            Err(DenseError::Singular),
+            "{a:?}"
+        );
+    }
+    for bad in [f64::NAN, f64::INFINITY, 1e200] {
+        let a = [1.0, 0.0, 0.0, 0.0, 1.0, bad];
+        assert!(stiefel_projection(&a, 3, 2, &mut u).is_err(), "{bad}");
+    }
+}
