@@ -273,27 +273,21 @@ fn max_iterations_is_a_hard_limit() {
 fn usable_direction_stops_early() {
     let (d, n) = CLUSTER;
     let (q, lambda, lmin) = clustered(5);
-    let full = run(
-        &mut DenseProblem::new(q.clone()),
-        &lambda,
-        (d, n),
-        2,
-        100_000,
-        EigStop::residual(1e-12),
-    )
-    .0;
-    assert_eq!(full.end, EigEnd::Converged);
-    for b in 1..=MAX_EIG_BLOCK {
-        let eta = 0.2;
-        let stop = EigStop::escape(eta, 1e-12, 0.03);
-        let (r, x, _) = run(
+    let solve = |b, stop| {
+        run(
             &mut DenseProblem::new(q.clone()),
             &lambda,
             (d, n),
             b,
             100_000,
             stop,
-        );
+        )
+    };
+    let full = solve(2, EigStop::residual(1e-12)).0;
+    assert_eq!(full.end, EigEnd::Converged);
+    for b in 1..=MAX_EIG_BLOCK {
+        let eta = 0.2;
+        let (r, x, _) = solve(b, EigStop::escape(eta, 1e-12, 0.03));
         println!("block {b}: {r:?} (lambda_min {lmin})");
         assert_eq!(r.end, EigEnd::Usable, "block {b}");
         assert!(
@@ -312,15 +306,8 @@ fn usable_direction_stops_early() {
         if b == 2 {
             assert!(r.iterations < full.iterations, "{r:?} vs {full:?}");
         }
-        let never = EigStop::escape(-4.0 * lmin, 1e-9, 0.03);
-        let (r, _, _) = run(
-            &mut DenseProblem::new(q.clone()),
-            &lambda,
-            (d, n),
-            b,
-            100_000,
-            never,
-        );
+        // A threshold below lambda_min: only the residual can stop it.
+        let (r, _, _) = solve(b, EigStop::escape(-4.0 * lmin, 1e-9, 0.03));
         assert_eq!(r.end, EigEnd::Converged, "block {b}");
     }
 }

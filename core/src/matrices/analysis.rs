@@ -181,12 +181,10 @@ impl<'a> Analysis<'a> {
         perm: &mut [u32],
     ) -> Result<(), MatrixError> {
         let dim = kind_dim(kind, d, n);
-        if poses.len() != n || perm.len() != dim {
-            return Err(SparseError::DimensionMismatch {
-                expected: dim,
-                found: perm.len(),
+        for (expected, found) in [(n, poses.len()), (dim, perm.len())] {
+            if found != expected {
+                return Err(SparseError::DimensionMismatch { expected, found }.into());
             }
-            .into());
         }
         perm[..n].copy_from_slice(poses);
         expand_order(kind, d, n, perm);

@@ -92,8 +92,9 @@ impl<'h> HeldAnalyses<'h> {
 
     /// The analyses `opts` holds for `graph`, each in its order ([`Analysis::order`]; one AMD
     /// run, the pose graph's, which the others expand): the orders into `orders`
-    /// ([`Self::orders_len`] entries), the trees into `slots`, L's rows into the slices `rows_for` returns (one call per held
-    /// analysis, with its length); patterns and the orderings' scratch in `scratch`.
+    /// ([`Self::orders_len`] entries), the trees into `slots`, L's rows into the slices
+    /// `rows_for` returns (one call per held analysis, with its length); patterns and the
+    /// ordering's scratch in `scratch`.
     pub fn make(
         graph: &Graph<'h>,
         opts: &Options,

@@ -113,53 +113,48 @@ impl NumericCholesky<'_> {
                                 hi[pos] -= v * s;
                             }
                         }
-                        cursor[kf] = b as u32;
-                        if let Some(&row) = r_k.get(b) {
-                            next[kf] = head[row as usize];
-                            head[row as usize] = kf as u32;
-                        }
-                        k = k_next;
-                        continue;
-                    }
-                    for jj in a..b {
-                        let j = r_k[jj] as usize;
-                        let m = r_k.len() - jj;
-                        let acc = &mut t[..m];
-                        // Column c of K from row j on, and its scale L(j, c) D_c.
-                        let scaled = |c: usize| -> Result<(&[f64], f64), SparseError> {
-                            let off = lp[c] as usize + (kl - 1 - c) + jj;
-                            let col = store.get(off..off + m).ok_or(SparseError::Internal)?;
-                            Ok((col, col[0] * store[nnz_l + c]))
-                        };
-                        let (col, s) = scaled(kf)?;
-                        for (x, &v) in acc.iter_mut().zip(col) {
-                            *x = v * s;
-                        }
-                        let mut c = kf + 1;
-                        while m >= FUSE_MIN && c + 4 <= kl {
-                            let q = [scaled(c)?, scaled(c + 1)?, scaled(c + 2)?, scaled(c + 3)?];
-                            add_scaled4(acc, q, 1.0);
-                            c += 4;
-                        }
-                        for c in c..kl {
-                            let (col, s) = scaled(c)?;
+                    } else {
+                        for jj in a..b {
+                            let j = r_k[jj] as usize;
+                            let m = r_k.len() - jj;
+                            let acc = &mut t[..m];
+                            // Column c of K from row j on, and its scale L(j, c) D_c.
+                            let scaled = |c: usize| -> Result<(&[f64], f64), SparseError> {
+                                let off = lp[c] as usize + (kl - 1 - c) + jj;
+                                let col = store.get(off..off + m).ok_or(SparseError::Internal)?;
+                                Ok((col, col[0] * store[nnz_l + c]))
+                            };
+                            let (col, s) = scaled(kf)?;
                             for (x, &v) in acc.iter_mut().zip(col) {
-                                *x += v * s;
+                                *x = v * s;
                             }
-                        }
-                        store[nnz_l + j] -= acc[0];
-                        // Row i of column j sits at lp[j] + rel[i] - (j - f) - 1.
-                        let base = lp[j] as usize;
-                        let skip = j - f + 1;
-                        let rows_j = li.col(j);
-                        for (&i, &x) in r_k[jj + 1..].iter().zip(&acc[1..]) {
-                            let pos = (base + rel[i as usize] as usize)
-                                .checked_sub(skip)
-                                .ok_or(SparseError::Internal)?;
-                            if rows_j.get(pos - base) != Some(&i) {
-                                return Err(SparseError::Internal);
+                            let mut c = kf + 1;
+                            while m >= FUSE_MIN && c + 4 <= kl {
+                                let q =
+                                    [scaled(c)?, scaled(c + 1)?, scaled(c + 2)?, scaled(c + 3)?];
+                                add_scaled4(acc, q, 1.0);
+                                c += 4;
                             }
-                            store[pos] -= x;
+                            for c in c..kl {
+                                let (col, s) = scaled(c)?;
+                                for (x, &v) in acc.iter_mut().zip(col) {
+                                    *x += v * s;
+                                }
+                            }
+                            store[nnz_l + j] -= acc[0];
+                            // Row i of column j sits at lp[j] + rel[i] - (j - f) - 1.
+                            let base = lp[j] as usize;
+                            let skip = j - f + 1;
+                            let rows_j = li.col(j);
+                            for (&i, &x) in r_k[jj + 1..].iter().zip(&acc[1..]) {
+                                let pos = (base + rel[i as usize] as usize)
+                                    .checked_sub(skip)
+                                    .ok_or(SparseError::Internal)?;
+                                if rows_j.get(pos - base) != Some(&i) {
+                                    return Err(SparseError::Internal);
+                                }
+                                store[pos] -= x;
+                            }
                         }
                     }
                     cursor[kf] = b as u32;
