@@ -56,6 +56,9 @@ pub struct StairResult {
     pub last_stop: RtrStop,
     /// Rayleigh quotient of the last escape direction, if one was computed.
     pub last_theta: Option<f64>,
+    /// F(Y) at the returned point when its verification was the last step, so that the levels'
+    /// Lambda still holds that point's blocks (`None` after a failed escape, which moves Y).
+    pub value: Option<f64>,
 }
 
 /// What an escape attempt found.
@@ -109,7 +112,8 @@ pub trait Levels {
         counters: &mut Counters,
     ) -> Result<Escape, Self::Error>;
     /// A level's point whose certificate failed: a candidate estimate (its rounding may beat the
-    /// final level's when the relaxation is not exact).
+    /// final level's when the relaxation is not exact). It leaves what `verify` evaluated (Lambda)
+    /// as it was: [`StairResult::value`] relies on it.
     fn candidate(
         &mut self,
         y: &[f64],
@@ -152,6 +156,7 @@ pub fn riemannian_staircase<L: Levels>(
             end,
             last_stop: res.stop,
             last_theta,
+            value: Some(f),
         };
         if proven {
             return Ok(end(StairEnd::Verified));
@@ -186,6 +191,7 @@ pub fn riemannian_staircase<L: Levels>(
                     end: StairEnd::EigenSolver,
                     last_stop: res.stop,
                     last_theta,
+                    value: None,
                 });
             }
         }

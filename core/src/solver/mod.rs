@@ -128,6 +128,7 @@ fn solve_connected_into<'a>(
         p.y,
         &mut shape,
         verified,
+        stair.value,
         opts,
         &stair_opts,
         init.amplification,

@@ -83,6 +83,8 @@ impl Estimate {
 
 /// Verify, round and recover translations at the staircase's final point `y` (rank `shape.r`),
 /// polishing while that sharpens the bound. `verified`: the staircase proved its certificate.
+/// `value`: F(Y) at `y` when the phases' Lambda already holds its blocks (the staircase's last
+/// verification), which spares the first evaluation.
 /// The phases keep the best rounded estimate seen (this point's and earlier levels').
 ///
 /// The staircase stops once lambda_min(S) >= -eta_c is proven, but the gap tolerance needs a far
@@ -96,6 +98,7 @@ pub(super) fn verify_and_round(
     y: &mut [f64],
     shape: &mut Shape,
     verified: bool,
+    mut value: Option<f64>,
     opts: &Options,
     stair: &StairOptions,
     amplification: f64,
@@ -112,7 +115,10 @@ pub(super) fn verify_and_round(
     let mut kept: Option<(Bound, f64, usize)> = None;
     loop {
         let shape_now = *shape;
-        let sdp_value = phases.evaluate(y, shape_now, counters)?;
+        let sdp_value = match value.take() {
+            Some(f) => f,
+            None => phases.evaluate(y, shape_now, counters)?,
+        };
         let t0 = phases.clock.micros();
         let (solution_rank, _) = phases.round(y, shape_now)?;
         let cost = phases.best;
