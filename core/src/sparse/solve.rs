@@ -6,7 +6,7 @@
 
 use super::csc::check_len;
 use super::numeric::NumericCholesky;
-use super::symbolic::{LRows, SymbolicCholesky};
+use super::symbolic::{continues, LRows, SymbolicCholesky};
 use super::SparseError;
 use crate::workspace::Req;
 
@@ -49,26 +49,189 @@ pub fn unpermute_rows(
     Ok(())
 }
 
-/// `Y <- L^{-1} Y` for W right-hand sides (rows of W entries); the same operations, in the same
-/// order, as the general loop, so the result is bit-identical to it.
-fn forward_fixed<const W: usize>(lp: &[u32], li: LRows<'_>, lx: &[f64], n: usize, y: &mut [f64]) {
+/// Most columns a solve takes together from one supernode (see [`forward_fixed`]).
+const GROUP: usize = 4;
+
+/// Fewest rows below a group for the grouped pass to pay for its set-up (shorter: column by
+/// column).
+const MIN_SHARED: usize = 4;
+
+/// Fewest entries per column, on average, for a solve to look for groups at all: in factors of
+/// shorter columns (2D graphs' rotational and translational ones) finding the supernodes costs
+/// more than the groups save (intel: 4% more instructions).
+const MIN_MEAN_COLUMN: usize = 12;
+
+/// Whether the solves of a factor with these column pointers go by groups.
+fn by_groups(lp: &[u32], n: usize) -> bool {
+    lp.get(n)
+        .is_some_and(|&nnz| nnz as usize >= MIN_MEAN_COLUMN * n)
+}
+
+/// Entries of column j below the diagonal.
+#[inline(always)]
+fn len(lp: &[u32], j: usize) -> usize {
+    (lp[j + 1] - lp[j]) as usize
+}
+
+/// The group of consecutive columns of one supernode that ends before `e` in the backward pass
+/// (`e` > 0; formed from the end, up to [`GROUP`] columns): its first column, and whether it is
+/// taken as a group (more than one column, at least [`MIN_SHARED`] rows below it). Every backward
+/// pass uses these groups, so that all of them sum in the same order (see [`split`]).
+#[inline(always)]
+fn group_before(lp: &[u32], parent: &[u32], e: usize, groups: bool) -> (usize, bool) {
+    let mut j = e - 1;
+    if !groups {
+        return (j, false);
+    }
+    while e - j < GROUP && j > 0 && continues(parent, lp, j - 1) {
+        j -= 1;
+    }
+    (j, e - j > 1 && len(lp, e - 1) >= MIN_SHARED)
+}
+
+/// Where column c's backward sum starts, in a group ending before `e`: a grouped column sums
+/// its entries from the rows below the group (entry `split` on) and then those inside it
+/// (entries before `split`); a column alone sums them in row order (`split` 0).
+#[inline(always)]
+fn split(c: usize, e: usize, grouped: bool) -> usize {
+    if grouped {
+        e - 1 - c
+    } else {
+        0
+    }
+}
+
+/// `Y <- L^{-1} Y` for W right-hand sides (rows of W entries), by groups of up to [`GROUP`]
+/// consecutive columns of one supernode: their triangle first, then one pass over the rows they
+/// share (column q's rows are q + 1..=last, then those of the group's last column), so each such
+/// row is loaded once per group instead of once per column. Every row receives the same products
+/// in the same (column) order as column by column, so the result is bit-identical to that.
+fn forward_fixed<const W: usize>(
+    lp: &[u32],
+    li: LRows<'_>,
+    lx: &[f64],
+    parent: &[u32],
+    n: usize,
+    y: &mut [f64],
+) {
     let (rows, _) = y.as_chunks_mut::<W>();
+    if !by_groups(lp, n) {
+        for j in 0..n {
+            forward_column(lp, li, lx, j, rows);
+        }
+        return;
+    }
+    let mut j = 0;
+    while j < n {
+        let mut e = j + 1;
+        while e - j < GROUP && continues(parent, lp, e - 1) {
+            e += 1;
+        }
+        let last = e - 1;
+        if e - j == 1 || len(lp, last) < MIN_SHARED {
+            for q in j..e {
+                forward_column(lp, li, lx, q, rows);
+            }
+            j = e;
+            continue;
+        }
+        for q in j..last {
+            let yq = rows[q];
+            let at = lp[q] as usize;
+            for (t, &l) in lx[at..at + (last - q)].iter().enumerate() {
+                let r = &mut rows[q + 1 + t];
+                for c in 0..W {
+                    r[c] -= l * yq[c];
+                }
+            }
+        }
+        match e - j {
+            2 => forward_group::<W, 2>(lp, li, lx, j, rows),
+            3 => forward_group::<W, 3>(lp, li, lx, j, rows),
+            _ => forward_group::<W, GROUP>(lp, li, lx, j, rows),
+        }
+        j = e;
+    }
+}
+
+/// Column j's part of [`forward_fixed`] alone.
+#[inline(always)]
+fn forward_column<const W: usize>(
+    lp: &[u32],
+    li: LRows<'_>,
+    lx: &[f64],
+    j: usize,
+    rows: &mut [[f64; W]],
+) {
     let (start, ri) = li.parts();
-    for j in 0..n {
-        let yj = rows[j];
-        let range = lp[j] as usize..lp[j + 1] as usize;
-        let s = start[j] as usize;
-        let col = &ri[s..s + range.len()];
-        for (&i, &l) in col.iter().zip(&lx[range]) {
-            let t = &mut rows[i as usize];
+    let yj = rows[j];
+    let range = lp[j] as usize..lp[j + 1] as usize;
+    let s = start[j] as usize;
+    for (&i, &l) in ri[s..s + range.len()].iter().zip(&lx[range]) {
+        let t = &mut rows[i as usize];
+        for c in 0..W {
+            t[c] -= l * yj[c];
+        }
+    }
+}
+
+/// The values of columns first..first + K below the group's last column, and its rows: column
+/// q's entries from its (last - q)-th on (see [`forward_fixed`]).
+#[inline(always)]
+fn group_columns<'a, const K: usize>(
+    lp: &[u32],
+    li: LRows<'a>,
+    lx: &'a [f64],
+    first: usize,
+) -> ([&'a [f64]; K], &'a [u32]) {
+    let last = first + K - 1;
+    let rl = li.col(last);
+    let m = rl.len();
+    let cols = core::array::from_fn(|q| {
+        let at = lp[first + q] as usize + (K - 1 - q);
+        &lx[at..at + m]
+    });
+    (cols, rl)
+}
+
+/// The shared rows' update of [`forward_fixed`] for a group of K columns from `first`.
+#[inline(always)]
+fn forward_group<const W: usize, const K: usize>(
+    lp: &[u32],
+    li: LRows<'_>,
+    lx: &[f64],
+    first: usize,
+    rows: &mut [[f64; W]],
+) {
+    let (cols, rl) = group_columns::<K>(lp, li, lx, first);
+    let ys: [[f64; W]; K] = core::array::from_fn(|q| rows[first + q]);
+    for (p, &i) in rl.iter().enumerate() {
+        let t = &mut rows[i as usize];
+        for q in 0..K {
+            let l = cols[q][p];
             for c in 0..W {
-                t[c] -= l * yj[c];
+                t[c] -= l * ys[q][c];
             }
         }
     }
 }
 
-/// `Y <- L^{-T} Y` for W right-hand sides (see [`forward_fixed`]). With `d_inv` (n entries; empty:
+/// The columns of a backward pass in its order, each with where its sum starts ([`split`]).
+fn backward_order(lp: &[u32], parent: &[u32], n: usize, mut f: impl FnMut(usize, usize)) {
+    let groups = by_groups(lp, n);
+    let mut e = n;
+    while e > 0 {
+        let (j, grouped) = group_before(lp, parent, e, groups);
+        for c in (j..e).rev() {
+            f(c, split(c, e, grouped));
+        }
+        e = j;
+    }
+}
+
+/// `Y <- L^{-T} Y` for W right-hand sides, by the groups of [`group_before`]: a group's shared
+/// rows in one pass for all its columns, then its triangle, so each column sums its entries in
+/// the order [`split`] gives (as every backward pass does). With `d_inv` (n entries; empty:
 /// none) `Y <- L^{-T} D^{-1} Y`, each row scaled just before its substitution: the same products
 /// as a separate pass over Y. With `out` (n rows; empty: none) each finished row is also written
 /// to `out[perm[j]]`, as [`unpermute_rows`] would: one pass over Y fewer for each.
@@ -77,6 +240,7 @@ fn backward_fixed<const W: usize>(
     lp: &[u32],
     li: LRows<'_>,
     lx: &[f64],
+    parent: &[u32],
     n: usize,
     y: &mut [f64],
     d_inv: &[f64],
@@ -85,28 +249,105 @@ fn backward_fixed<const W: usize>(
 ) {
     let (rows, _) = y.as_chunks_mut::<W>();
     let (out, _) = out.as_chunks_mut::<W>();
-    let (start, ri) = li.parts();
-    for j in (0..n).rev() {
-        let mut s = rows[j];
-        if let Some(&dj) = d_inv.get(j) {
+    let scaled = |rows: &[[f64; W]], q: usize| {
+        let mut s = rows[q];
+        if let Some(&dq) = d_inv.get(q) {
             for v in &mut s {
-                *v *= dj;
+                *v *= dq;
             }
         }
-        let range = lp[j] as usize..lp[j + 1] as usize;
-        let at = start[j] as usize;
-        let col = &ri[at..at + range.len()];
-        for (&i, &l) in col.iter().zip(&lx[range]) {
-            let t = &rows[i as usize];
-            for c in 0..W {
-                s[c] -= l * t[c];
-            }
-        }
-        rows[j] = s;
-        if let (Some(&p), false) = (perm.get(j), out.is_empty()) {
+        s
+    };
+    let mut finish = |rows: &mut [[f64; W]], q: usize, s: [f64; W]| {
+        rows[q] = s;
+        if let (Some(&p), false) = (perm.get(q), out.is_empty()) {
             out[p as usize] = s;
         }
+    };
+    let groups = by_groups(lp, n);
+    if !groups {
+        for j in (0..n).rev() {
+            let s = backward_column(lp, li, lx, j, 0..len(lp, j), rows, scaled(rows, j));
+            finish(rows, j, s);
+        }
+        return;
     }
+    let mut e = n;
+    while e > 0 {
+        let (j, grouped) = group_before(lp, parent, e, groups);
+        if !grouped {
+            for q in (j..e).rev() {
+                let s = backward_column(lp, li, lx, q, 0..len(lp, q), rows, scaled(rows, q));
+                finish(rows, q, s);
+            }
+            e = j;
+            continue;
+        }
+        let mut s = [[0.0; W]; GROUP];
+        for (q, sq) in s.iter_mut().enumerate().take(e - j) {
+            *sq = scaled(rows, j + q);
+        }
+        match e - j {
+            2 => backward_group::<W, 2>(lp, li, lx, j, rows, &mut s),
+            3 => backward_group::<W, 3>(lp, li, lx, j, rows, &mut s),
+            _ => backward_group::<W, GROUP>(lp, li, lx, j, rows, &mut s),
+        }
+        for c in (j..e).rev() {
+            // The shared rows are in; the rows inside the group remain.
+            let inside = 0..split(c, e, true);
+            let sc = backward_column(lp, li, lx, c, inside, rows, s[c - j]);
+            finish(rows, c, sc);
+        }
+        e = j;
+    }
+}
+
+/// Column j's sum in [`backward_fixed`] over its entries `part` (positions within the column), in
+/// row order, from `s`.
+#[inline(always)]
+fn backward_column<const W: usize>(
+    lp: &[u32],
+    li: LRows<'_>,
+    lx: &[f64],
+    j: usize,
+    part: core::ops::Range<usize>,
+    rows: &[[f64; W]],
+    mut s: [f64; W],
+) -> [f64; W] {
+    let (start, ri) = li.parts();
+    let (at, v) = (start[j] as usize, lp[j] as usize);
+    let idx = &ri[at + part.start..at + part.end];
+    for (&i, &l) in idx.iter().zip(&lx[v + part.start..v + part.end]) {
+        let t = &rows[i as usize];
+        for c in 0..W {
+            s[c] -= l * t[c];
+        }
+    }
+    s
+}
+
+/// The shared rows' part of [`backward_fixed`] for a group of K columns from `first`.
+#[inline(always)]
+fn backward_group<const W: usize, const K: usize>(
+    lp: &[u32],
+    li: LRows<'_>,
+    lx: &[f64],
+    first: usize,
+    rows: &[[f64; W]],
+    s: &mut [[f64; W]; GROUP],
+) {
+    let (cols, rl) = group_columns::<K>(lp, li, lx, first);
+    let mut acc: [[f64; W]; K] = core::array::from_fn(|q| s[q]);
+    for (p, &i) in rl.iter().enumerate() {
+        let t = &rows[i as usize];
+        for q in 0..K {
+            let l = cols[q][p];
+            for c in 0..W {
+                acc[q][c] -= l * t[c];
+            }
+        }
+    }
+    s[..K].copy_from_slice(&acc);
 }
 
 impl NumericCholesky<'_> {
@@ -148,8 +389,20 @@ impl NumericCholesky<'_> {
         // D^{-1} and the unpermutation folded into the backward pass where a fixed-width kernel
         // runs (x is n x nrhs and perm a permutation of 0..n: both checked above).
         let (lp, li, lx, n) = (sym.l_col_ptr(), sym.l_rows(), &self.store[..], self.n);
-        let (d_inv, perm) = (&self.d_inv[..], sym.perm());
-        let fused = with_width!(nrhs, backward_fixed, lp, li, lx, n, w, d_inv, x, perm);
+        let (d_inv, perm, parent) = (&self.d_inv[..], sym.perm(), sym.parent());
+        let fused = with_width!(
+            nrhs,
+            backward_fixed,
+            lp,
+            li,
+            lx,
+            parent,
+            n,
+            w,
+            d_inv,
+            x,
+            perm
+        );
         if fused.is_some() {
             return Ok(());
         }
@@ -180,7 +433,8 @@ impl NumericCholesky<'_> {
             }
             return Ok(());
         }
-        if let Some(()) = with_width!(nrhs, forward_fixed, lp, li, &self.store[..], self.n, y) {
+        let (lx, parent) = (&self.store[..], sym.parent());
+        if let Some(()) = with_width!(nrhs, forward_fixed, lp, li, lx, parent, self.n, y) {
             return Ok(());
         }
         for j in 0..self.n {
@@ -225,33 +479,46 @@ impl NumericCholesky<'_> {
         nrhs: usize,
     ) -> Result<(), SparseError> {
         self.check_solve(sym, y.len(), nrhs)?;
-        let (lp, li) = (sym.l_col_ptr(), sym.l_rows());
+        let (lp, li, parent) = (sym.l_col_ptr(), sym.l_rows(), sym.parent());
+        let (lx, n) = (&self.store[..], self.n);
         if nrhs == 1 {
-            for j in (0..self.n).rev() {
+            backward_order(lp, parent, n, |j, split| {
+                let (col, v) = (li.col(j), &lx[lp[j] as usize..lp[j + 1] as usize]);
                 let mut s = y[j];
-                let range = lp[j] as usize..lp[j + 1] as usize;
-                for (&i, &l) in li.col(j).iter().zip(&self.store[range]) {
-                    s -= l * y[i as usize];
+                for k in (split..col.len()).chain(0..split) {
+                    s -= v[k] * y[col[k] as usize];
                 }
                 y[j] = s;
-            }
+            });
             return Ok(());
         }
-        let (lx, n) = (&self.store[..], self.n);
-        if let Some(()) = with_width!(nrhs, backward_fixed, lp, li, lx, n, y, &[], &mut [], &[]) {
+        let fixed = with_width!(
+            nrhs,
+            backward_fixed,
+            lp,
+            li,
+            lx,
+            parent,
+            n,
+            y,
+            &[],
+            &mut [],
+            &[]
+        );
+        if let Some(()) = fixed {
             return Ok(());
         }
-        for j in (0..self.n).rev() {
+        backward_order(lp, parent, n, |j, split| {
+            let (col, v) = (li.col(j), &lx[lp[j] as usize..lp[j + 1] as usize]);
             let (head, tail) = y.split_at_mut((j + 1) * nrhs);
             let yj = &mut head[j * nrhs..];
-            let range = lp[j] as usize..lp[j + 1] as usize;
-            for (&i, &l) in li.col(j).iter().zip(&self.store[range]) {
-                let r = i as usize - (j + 1);
+            for k in (split..col.len()).chain(0..split) {
+                let r = col[k] as usize - (j + 1);
                 for (s, t) in yj.iter_mut().zip(&tail[r * nrhs..(r + 1) * nrhs]) {
-                    *s -= l * t;
+                    *s -= v[k] * t;
                 }
             }
-        }
+        });
         Ok(())
     }
 }
