@@ -199,6 +199,9 @@ pub fn riemannian_staircase<L: Levels>(
     }
 }
 
+/// Largest step [`escape_saddle`] tries along the (unit) escape direction.
+pub const ALPHA_MAX: f64 = 1.0;
+
 /// Whether a Ritz value is negative enough to escape along: below -eta / 1000.
 pub fn usable_curvature(theta: f64, eta: f64) -> bool {
     theta < -eta * 1e-3
@@ -207,7 +210,10 @@ pub fn usable_curvature(theta: f64, eta: f64) -> bool {
 /// Lift Y (cost `f0`) to rank r + 1 along the unit eigenvector `v` (d n entries):
 /// Y+ = retract([Y; 0], alpha [0; v^T]), halving alpha until the cost decreases and the gradient is
 /// large enough for the trust region to move; failing that, the largest step that decreased the
-/// cost (its gradient is then below `grad_tol`, and the caller tightens the next trust region).
+/// cost (its gradient is then below `grad_tol`, and the caller tightens the next trust region);
+/// failing that, doubling alpha up to [`ALPHA_MAX`] until the cost decreases. (The first step,
+/// 10 grad_tol / |theta|, makes a decrease of about 100 grad_tol^2 / |theta|: under a tight
+/// `grad_tol` that is below the rounding of F itself, and no smaller step can show one.)
 /// Returns the gradient norm at Y+, or `None` (no step decreased the cost: `y` holds the unlifted
 /// point again). `y2` and `dir` need (r + 1) d n entries each.
 #[allow(clippy::too_many_arguments)]
@@ -229,18 +235,19 @@ pub fn escape_saddle<P: Problem>(
     let (y2, dir) = (&mut y2[..len], &mut dir[..len]);
     lift(&y[..shape.len()], shape, r + 1, y2);
     let alpha_min: f64 = 1e-6;
-    let mut alpha = (16.0 * alpha_min).max(10.0 * grad_tol / libm::fabs(theta));
-    // The largest step that decreased the cost, and its gradient norm.
-    let mut fallback: Option<(f64, f64)> = None;
-    while alpha >= alpha_min {
+    let alpha0 = (16.0 * alpha_min).max(10.0 * grad_tol / libm::fabs(theta));
+    // Y+ at step alpha into `y`: F there and the Riemannian gradient's norm, grad = Proj(2 Y Q~),
+    // in `dir` (a non-finite F fails every test below).
+    let place = |alpha: f64, y: &mut [f64], dir: &mut [f64]| {
         // Direction [0; alpha v^T] in the lifted space (tangent: Y+_i^T dot_i = 0).
         dir.fill(0.0);
         for c in 0..d * n {
             dir[c * (r + 1) + r] = alpha * v[c];
         }
-        retract(y2, dir, up, &mut y[..len])?;
-        // F and the Riemannian gradient norm at the trial point: grad = Proj(2 Y Q~), in `dir`
-        // (a non-finite F fails the test below and the step is halved).
+        retract(y2, dir, up, &mut y[..len])
+    };
+    let mut trial = |alpha: f64, y: &mut [f64], dir: &mut [f64]| -> Result<(f64, f64), OptError> {
+        place(alpha, y, dir)?;
         problem.q_product(&y[..len], up, dir)?;
         counters.q_products += 1;
         let f = inner(&y[..len], dir);
@@ -252,21 +259,32 @@ pub fn escape_saddle<P: Problem>(
         for x in dir.iter() {
             gsq += x * x;
         }
-        if f < f0 && libm::sqrt(gsq) > grad_tol {
-            return Ok(Some(libm::sqrt(gsq)));
+        Ok((f, libm::sqrt(gsq)))
+    };
+    // The largest step that decreased the cost, and its gradient norm.
+    let mut fallback: Option<(f64, f64)> = None;
+    let mut alpha = alpha0;
+    while alpha >= alpha_min {
+        let (f, g) = trial(alpha, y, dir)?;
+        if f < f0 && g > grad_tol {
+            return Ok(Some(g));
         }
-        if f < f0 && fallback.is_none() && gsq > 0.0 {
-            fallback = Some((alpha, libm::sqrt(gsq)));
+        if f < f0 && fallback.is_none() && g > 0.0 {
+            fallback = Some((alpha, g));
         }
         alpha *= 0.5;
     }
     if let Some((alpha, g)) = fallback {
-        dir.fill(0.0);
-        for c in 0..d * n {
-            dir[c * (r + 1) + r] = alpha * v[c];
-        }
-        retract(y2, dir, up, &mut y[..len])?;
+        place(alpha, y, dir)?;
         return Ok(Some(g));
+    }
+    let mut alpha = 2.0 * alpha0;
+    while alpha <= ALPHA_MAX {
+        let (f, g) = trial(alpha, y, dir)?;
+        if f < f0 && g > 0.0 {
+            return Ok(Some(g));
+        }
+        alpha *= 2.0;
     }
     // Restore the unlifted point.
     for c in 0..d * n {
