@@ -82,7 +82,8 @@ pub enum Escape {
 pub trait Levels {
     /// Error type of the steps (out of memory, numerical failures).
     type Error: From<OptError>;
-    /// The trust region at rank `shape.r` from `y` (updated in place).
+    /// The trust region at rank `shape.r` from `y` (updated in place). It leaves Lambda(Y) at the
+    /// final point in the levels' state, with F(Y) in [`RtrResult::cost`].
     fn optimize(
         &mut self,
         y: &mut [f64],
@@ -90,14 +91,16 @@ pub trait Levels {
         opts: &RtrOptions,
         counters: &mut Counters,
     ) -> Result<RtrResult, Self::Error>;
-    /// F(Y), Lambda(Y), and whether lambda_min(S) >= -eta is proven at `y`: (F(Y), proven).
+    /// Whether lambda_min(S) >= -eta is proven at `y`, the point the last `optimize` returned
+    /// (F(Y) = `f` there, and Lambda(Y) in the levels' state).
     fn verify(
         &mut self,
         y: &[f64],
         shape: Shape,
         eta: f64,
+        f: f64,
         counters: &mut Counters,
-    ) -> Result<(f64, bool), Self::Error>;
+    ) -> Result<bool, Self::Error>;
     /// The direction of most negative curvature of S at the last verified point (at most
     /// `eig_budget` eigen-solver iterations), and the lift of `y` (cost `f0`) along it to rank
     /// `shape.r + 1` (`y` must hold (r + 1) d n entries).
@@ -150,7 +153,8 @@ pub fn riemannian_staircase<L: Levels>(
         counters.staircase_levels += 1;
         let shape = Shape { r, d, n };
         let res = levels.optimize(y, shape, &rtr, counters)?;
-        let (f, proven) = levels.verify(y, shape, opts.eta, counters)?;
+        let f = res.cost;
+        let proven = levels.verify(y, shape, opts.eta, f, counters)?;
         let end = |end| StairResult {
             r,
             end,

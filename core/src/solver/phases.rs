@@ -260,16 +260,14 @@ impl Levels for Phases<'_, '_, '_> {
 
     fn verify(
         &mut self,
-        y: &[f64],
+        _y: &[f64],
         shape: Shape,
         eta: f64,
+        f: f64,
         counters: &mut Counters,
-    ) -> Result<(f64, bool), SolveError> {
-        let t0 = self.clock.micros();
+    ) -> Result<bool, SolveError> {
         self.clock.event(SolveEvent::Verification { rank: shape.r });
-        let f = self.evaluate(y, shape, counters)?;
         let (d, n) = (shape.d, shape.n);
-        self.verify_us += self.clock.micros().saturating_sub(t0);
         // The shift the gap tolerance needs, with F(Y) for the cost (the rounding comes later; the
         // bound tests again if the rounded cost asks for less).
         let dn = (d * n) as f64;
@@ -307,7 +305,7 @@ impl Levels for Phases<'_, '_, '_> {
             Ok((matches!(r, ShiftTest::Proven { .. }), None))
         })?;
         self.proof = proof;
-        Ok((f, proven))
+        Ok(proven)
     }
 
     fn escape(
