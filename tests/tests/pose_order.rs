@@ -2,12 +2,14 @@
 //! matrix pose by pose (rotation, then translation). Checked on the fixtures and the datasets:
 //! each order is a permutation with exactly that block structure, and L fills no more than
 //! [`MAX_RATIO`] times what the matrix's own AMD order (the scalar pattern ordered directly) gives.
+//! The host's lent analyses are the arena's, index for index.
 
 use std::path::{Path, PathBuf};
 
 use sesync_core::matrices::{build_pattern, kind_dim, Analysis, Kind};
 use sesync_core::sparse::{Ordering, SymbolicCholesky};
 use sesync_core::workspace::Arena;
+use sesync_core::Edge;
 use sesync_tests::{datasets_dir, g2o_files};
 
 /// Largest accepted nnz(L) in the pose order over nnz(L) in the matrix's own AMD order. The
@@ -19,12 +21,53 @@ const MAX_RATIO: f64 = 1.06;
 const MIN_POSES: usize = 50;
 
 /// nnz(L) of `kind`'s pattern in `ordering`.
-fn fill(kind: Kind, d: usize, n: usize, edges: &[sesync_core::Edge], ordering: Ordering) -> usize {
+fn fill(kind: Kind, d: usize, n: usize, edges: &[Edge], ordering: Ordering) -> usize {
     let mut buf = vec![0.0f64; 1 << 24];
     let mut arena = Arena::new(&mut buf);
     let pattern = build_pattern(kind, d, n, edges, &mut arena).expect("pattern");
     let sym = SymbolicCholesky::analyze_with(pattern.with_values(&[]), ordering, &mut arena);
     sym.expect("analysis").nnz_l()
+}
+
+/// The host's lent analysis ([`Analysis::make_lent`], which builds C in the order directly when
+/// it keeps no pattern) is the arena's ([`Analysis::new_ordered`]), index for index.
+fn same_lent_analysis(name: &str, kind: Kind, d: usize, n: usize, edges: &[Edge], perm: &[u32]) {
+    for keep in [false, true] {
+        let mut buf = vec![0.0f64; 1 << 23];
+        let want = Analysis::new_ordered(kind, d, n, edges, keep, perm, &mut Arena::new(&mut buf))
+            .expect("arena analysis")
+            .symbolic;
+        let (mut slot_buf, mut scratch_buf) = (vec![0.0f64; 1 << 23], vec![0.0f64; 1 << 23]);
+        let mut rows = vec![0u32; want.nnz_l() + want.n() + 1];
+        let mut rows = Some(&mut rows[..]);
+        let mut rows_for = |len: usize| rows.take().and_then(|r| r.get_mut(..len));
+        let got = Analysis::make_lent(
+            kind,
+            d,
+            n,
+            edges,
+            keep,
+            perm,
+            &mut Arena::new(&mut slot_buf),
+            &mut Arena::new(&mut scratch_buf),
+            &mut rows_for,
+        )
+        .expect("lent analysis")
+        .symbolic;
+        let at = format!("{name} {kind:?} keep {keep}");
+        assert_eq!(got.perm(), want.perm(), "{at}: order");
+        assert_eq!(got.parent(), want.parent(), "{at}: tree");
+        assert_eq!(got.l_col_ptr(), want.l_col_ptr(), "{at}: L's pointers");
+        assert_eq!(got.has_pattern(), want.has_pattern(), "{at}: C kept");
+        let (lg, lw) = (got.l_rows(), want.l_rows());
+        for j in 0..want.n() {
+            assert_eq!(lg.col(j), lw.col(j), "{at}: L's rows of column {j}");
+        }
+        if let (Some(cg), Some(cw)) = (got.permuted_pattern(), want.permuted_pattern()) {
+            assert_eq!(cg.col_ptr, cw.col_ptr, "{at}: C's pointers");
+            assert_eq!(cg.row_idx, cw.row_idx, "{at}: C's rows");
+        }
+    }
 }
 
 /// Checks one graph; returns its printed row and whether its fill is within the ratio.
@@ -68,6 +111,7 @@ fn check(path: &Path) -> (String, bool) {
             };
             assert_eq!(block, want.as_slice(), "{name} {kind:?}: pose {k}'s block");
         }
+        same_lent_analysis(&name, kind, d, n, edges, &perm);
         let ours = fill(kind, d, n, edges, Ordering::Given(&perm));
         let own = fill(kind, d, n, edges, Ordering::Amd);
         let ratio = ours as f64 / own as f64;

@@ -2,10 +2,13 @@
 //! pattern), made once and held, from which each phase carves its numeric [`Factor`].
 
 use super::factor::{Factor, FactorSizes};
-use super::pattern::{build_pattern, kind_dim, pose_pattern, Kind};
+use super::pattern::{build_pattern, build_pattern_permuted, kind_dim, pose_pattern, Kind};
 use super::MatrixError;
 use crate::graph::Edge;
-use crate::sparse::{Kept, Ordering, SparseError, SymbolicCholesky, SymbolicSlots, SymbolicTree};
+use crate::sparse::{
+    symbolic::check_perm, Kept, Ordering, SparseError, SymbolicCholesky, SymbolicSlots,
+    SymbolicTree,
+};
 use crate::workspace::{Arena, Req};
 
 /// The symbolic analysis of one of the three matrices, kept for the whole solve: indices only
@@ -241,8 +244,9 @@ impl<'a> Analysis<'a> {
     /// made in one pass with its storage and its scratch apart, for a host that holds it
     /// outside the arena: the tree and L's column pointers to `slots` ([`Self::slots_req`]), and
     /// L's rows to the slice `rows_for` returns for their length, known only once the tree is.
-    /// A's pattern is built once and C (its permutation) kept in `scratch` from the tree to L's
-    /// rows, which the arena's analysis, built in scopes, rebuilds; `scratch` is a scope the
+    /// C, the permuted pattern, is built once, in `perm`'s order directly (A's own pattern is
+    /// built and permuted only when the analysis keeps it), and kept in `scratch` from the tree to
+    /// L's rows, which the arena's analysis, built in scopes, rebuilds; `scratch` is a scope the
     /// caller releases (what is carved there stays until then). The same analysis as
     /// [`Self::new_ordered`] in `perm`.
     #[allow(clippy::too_many_arguments)]
@@ -257,11 +261,26 @@ impl<'a> Analysis<'a> {
         scratch: &mut Arena<'_>,
         rows_for: &mut dyn FnMut(usize) -> Option<&'a mut [u32]>,
     ) -> Result<Self, MatrixError> {
+        let dim = kind_dim(kind, d, n);
+        if !keep_pattern {
+            // C built in the order directly: A's pattern is never needed.
+            let slots = SymbolicSlots::carve_lent(dim, 0, kept_of(false), perm, slots)?;
+            let iperm = scratch.idx(dim)?;
+            check_perm(perm, dim, iperm)?;
+            let c = build_pattern_permuted(kind, d, n, edges, iperm, scratch)?;
+            let (tree, c) = slots.analyze_permuted(c.with_values(&[]), scratch)?;
+            let len = tree.rows_len();
+            let rows = rows_for(len).ok_or(SparseError::DimensionMismatch {
+                expected: len,
+                found: 0,
+            })?;
+            let symbolic = tree.finish_from_c(c, rows, scratch)?;
+            return Ok(Analysis { kind, symbolic });
+        }
         let pattern = build_pattern(kind, d, n, edges, scratch)?;
         let a = pattern.with_values(&[]);
-        let nnz = if keep_pattern { a.nnz() } else { 0 };
-        let kept = kept_of(keep_pattern);
-        let slots = SymbolicSlots::carve_lent(kind_dim(kind, d, n), nnz, kept, perm, slots)?;
+        let kept = kept_of(true);
+        let slots = SymbolicSlots::carve_lent(dim, a.nnz(), kept, perm, slots)?;
         let (tree, c) = slots.analyze_keeping_c(a, Ordering::Given(perm), scratch)?;
         let len = tree.rows_len();
         let rows = rows_for(len).ok_or(SparseError::DimensionMismatch {

@@ -177,6 +177,24 @@ pub fn build_pattern<'a>(
     build(kind_dim(kind, d, n), &entries, arena)
 }
 
+/// [`build_pattern`] in another order: the upper triangle of P A P^T, entry (i, j) of A at
+/// (iperm[i], iperm[j]), so that an analysis in that order need not permute A's pattern.
+/// `iperm` must be a permutation of 0..dim (the inverse of the analysis' order).
+pub fn build_pattern_permuted<'a>(
+    kind: Kind,
+    d: usize,
+    n: usize,
+    edges: &[Edge],
+    iperm: &[u32],
+    arena: &mut Arena<'a>,
+) -> Result<Pattern<'a>, OutOfMemory> {
+    let entries = Permuted {
+        inner: KindEntries { kind, d, n, edges },
+        iperm,
+    };
+    build(kind_dim(kind, d, n), &entries, arena)
+}
+
 /// The pattern of the pose graph, one node per pose: its diagonal and one entry per edge (no pose
 /// pinned). Each of the three matrices is this graph with every node replaced by its unknowns.
 pub fn pose_pattern<'a>(
@@ -203,6 +221,22 @@ struct KindEntries<'e> {
 impl Entries for KindEntries<'_> {
     fn each(&self, f: impl FnMut(usize, usize)) {
         for_each_entry(self.kind, self.d, self.n, self.edges, f);
+    }
+}
+
+/// Another pattern's entries at their permuted places (upper triangle kept).
+struct Permuted<'e, E> {
+    inner: E,
+    iperm: &'e [u32],
+}
+
+impl<E: Entries> Entries for Permuted<'_, E> {
+    fn each(&self, mut f: impl FnMut(usize, usize)) {
+        let ip = self.iperm;
+        self.inner.each(|r, c| {
+            let (a, b) = (ip[r], ip[c]);
+            f(a.min(b) as usize, a.max(b) as usize)
+        });
     }
 }
 

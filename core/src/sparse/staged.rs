@@ -96,8 +96,55 @@ impl<'a> SymbolicSlots<'a> {
         a: CscRef<'_>,
         ordering: Ordering<'_>,
         scratch: &mut Arena<'s>,
-    ) -> Result<(SymbolicTree<'a>, Option<(&'s [u32], &'s [u32])>), SparseError> {
-        self.analyze_in(a, ordering, scratch, true)
+    ) -> Result<(SymbolicTree<'a>, Option<PermutedPattern<'s>>), SparseError> {
+        let (tree, c) = self.analyze_in(a, ordering, scratch, true)?;
+        Ok((
+            tree,
+            c.map(|(col_ptr, row_idx)| PermutedPattern { col_ptr, row_idx }),
+        ))
+    }
+
+    /// [`Self::analyze_keeping_c`] from C itself, the upper triangle of P A P^T in the lent order
+    /// (sorted columns), which the caller built directly instead of A: no permutation of A's
+    /// pattern. Compact slots with a lent order only (crate-internal: a C of another order
+    /// would give L a pattern that misses A's entries).
+    pub(crate) fn analyze_permuted<'s>(
+        self,
+        c: CscRef<'s>,
+        scratch: &mut Arena<'_>,
+    ) -> Result<(SymbolicTree<'a>, PermutedPattern<'s>), SparseError> {
+        c.validate_upper()?;
+        let n = self.n;
+        check_shape(&c, n, c.nnz())?;
+        let SymbolicSlots {
+            kept, perm, rest, ..
+        } = self;
+        let PermSlot::Lent(perm) = perm else {
+            return Err(SparseError::Internal);
+        };
+        if kept.pattern() || kept.map() {
+            return Err(SparseError::Internal);
+        }
+        // The compact layout of [`Self::analyze_in`]: iperm, parent, L's pointers.
+        let (iperm, rest) = rest.split_at_mut(n);
+        let (parent, l_col_ptr) = rest.split_at_mut(n);
+        invert_perm(perm, iperm)?;
+        super::scoped(scratch, |s| tree_and_pointers(&c, parent, l_col_ptr, s))?;
+        let shared = row_starts(parent, l_col_ptr, &mut []);
+        let tree = SymbolicTree {
+            n,
+            nnz: c.nnz(),
+            perm,
+            iperm,
+            c_col_ptr: &mut [],
+            c_row_idx: &mut [],
+            a_to_c: &mut [],
+            parent,
+            l_col_ptr,
+            shared,
+        };
+        let (col_ptr, row_idx) = (c.col_ptr, c.row_idx);
+        Ok((tree, PermutedPattern { col_ptr, row_idx }))
     }
 
     #[allow(clippy::type_complexity)]
@@ -185,6 +232,13 @@ impl<'a> SymbolicSlots<'a> {
         };
         Ok((tree, left))
     }
+}
+
+/// C, the permuted pattern, as an analysis checked (or built) it for its tree: what
+/// [`SymbolicTree::finish_from_c`] takes, so that L's rows come from that C without a second check.
+pub(crate) struct PermutedPattern<'s> {
+    col_ptr: &'s [u32],
+    row_idx: &'s [u32],
 }
 
 /// An analysis whose order, tree and L's column pointers are made, before L's row indices.
@@ -298,12 +352,11 @@ impl<'a> SymbolicTree<'a> {
     /// wrong pattern).
     pub(crate) fn finish_from_c(
         self,
-        c: (&[u32], &[u32]),
+        c: PermutedPattern<'_>,
         l_row_idx: &'a mut [u32],
         scratch: &mut Arena<'_>,
     ) -> Result<SymbolicCholesky<'a>, SparseError> {
-        let c = CscRef::pattern(self.n, c.0, c.1);
-        c.validate_upper()?;
+        let c = CscRef::pattern(self.n, c.col_ptr, c.row_idx);
         check_shape(&c, self.n, self.nnz)?;
         self.finish_with(Rows::C(c), l_row_idx, scratch)
     }
