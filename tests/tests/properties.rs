@@ -6,9 +6,12 @@
 //! degenerate cases: trees, identical and exact measurements.
 //!
 //! Case counts are modest (CI has two cores); `PROPTEST_CASES` raises them for a longer search.
+//! The cases are the same on every run (seed [`SEED`]), so a red run is the change's, never the
+//! draw's; `PROPTEST_RNG_SEED=N` draws others (a found failure then belongs in a deterministic
+//! regression test, as `relabelling_regression_weak_escape_direction`).
 
 use proptest::prelude::*;
-use proptest::test_runner::Config;
+use proptest::test_runner::{Config, RngSeed};
 use sesync_core::plan::Plan;
 use sesync_core::solver::{solve, Initialization, Options, Preconditioner, Report, Status};
 use sesync_core::trust_region::WorkLimits;
@@ -106,13 +109,17 @@ fn options_strategy() -> impl Strategy<Value = Options> {
     })
 }
 
+/// The cases' seed unless `PROPTEST_RNG_SEED` gives another.
+const SEED: u64 = 0x5e5_a11c;
+
+fn env<T: std::str::FromStr>(name: &str) -> Option<T> {
+    std::env::var(name).ok().and_then(|c| c.parse().ok())
+}
+
 fn config(cases: u32) -> Config {
-    let cases = std::env::var("PROPTEST_CASES")
-        .ok()
-        .and_then(|c| c.parse().ok())
-        .unwrap_or(cases);
     Config {
-        cases,
+        cases: env("PROPTEST_CASES").unwrap_or(cases),
+        rng_seed: RngSeed::Fixed(env("PROPTEST_RNG_SEED").unwrap_or(SEED)),
         failure_persistence: None,
         ..Config::default()
     }
