@@ -114,46 +114,51 @@ impl NumericCholesky<'_> {
                             }
                         }
                     } else {
-                        for jj in a..b {
-                            let j = r_k[jj] as usize;
+                        let mut jj = a;
+                        while jj < b {
                             let m = r_k.len() - jj;
-                            let acc = &mut t[..m];
-                            // Column c of K from row j on, and its scale L(j, c) D_c.
-                            let scaled = |c: usize| -> Result<(&[f64], f64), SparseError> {
-                                let off = lp[c] as usize + (kl - 1 - c) + jj;
-                                let col = store.get(off..off + m).ok_or(SparseError::Internal)?;
-                                Ok((col, col[0] * store[nnz_l + c]))
+                            let cols = KCols {
+                                store,
+                                lp,
+                                nnz_l,
+                                kf,
+                                kl,
                             };
-                            let (col, s) = scaled(kf)?;
-                            for (x, &v) in acc.iter_mut().zip(col) {
-                                *x = v * s;
+                            // Two target columns at once when both are K's and there is room:
+                            // each of K's entries is loaded once for both.
+                            let pair = jj + 1 < b && t.len() >= 2 * m;
+                            if pair {
+                                let (acc, rest) = t.split_at_mut(m);
+                                let below = &mut rest[..m - 1];
+                                cols.accumulate_pair(jj, acc, below)?;
+                            } else {
+                                cols.accumulate(jj, &mut t[..m])?;
                             }
-                            let mut c = kf + 1;
-                            while m >= FUSE_MIN && c + 4 <= kl {
-                                let q =
-                                    [scaled(c)?, scaled(c + 1)?, scaled(c + 2)?, scaled(c + 3)?];
-                                add_scaled4(acc, q, 1.0);
-                                c += 4;
-                            }
-                            for c in c..kl {
-                                let (col, s) = scaled(c)?;
-                                for (x, &v) in acc.iter_mut().zip(col) {
-                                    *x += v * s;
+                            let (acc, rest) = t.split_at_mut(m);
+                            let mut sub = |jj: usize, acc: &[f64]| -> Result<(), SparseError> {
+                                let j = r_k[jj] as usize;
+                                store[nnz_l + j] -= acc[0];
+                                // Row i of column j sits at lp[j] + rel[i] - (j - f) - 1.
+                                let base = lp[j] as usize;
+                                let skip = j - f + 1;
+                                let rows_j = li.col(j);
+                                for (&i, &x) in r_k[jj + 1..].iter().zip(&acc[1..]) {
+                                    let pos = (base + rel[i as usize] as usize)
+                                        .checked_sub(skip)
+                                        .ok_or(SparseError::Internal)?;
+                                    if rows_j.get(pos - base) != Some(&i) {
+                                        return Err(SparseError::Internal);
+                                    }
+                                    store[pos] -= x;
                                 }
-                            }
-                            store[nnz_l + j] -= acc[0];
-                            // Row i of column j sits at lp[j] + rel[i] - (j - f) - 1.
-                            let base = lp[j] as usize;
-                            let skip = j - f + 1;
-                            let rows_j = li.col(j);
-                            for (&i, &x) in r_k[jj + 1..].iter().zip(&acc[1..]) {
-                                let pos = (base + rel[i as usize] as usize)
-                                    .checked_sub(skip)
-                                    .ok_or(SparseError::Internal)?;
-                                if rows_j.get(pos - base) != Some(&i) {
-                                    return Err(SparseError::Internal);
-                                }
-                                store[pos] -= x;
+                                Ok(())
+                            };
+                            sub(jj, acc)?;
+                            if pair {
+                                sub(jj + 1, &rest[..m - 1])?;
+                                jj += 2;
+                            } else {
+                                jj += 1;
                             }
                         }
                     }
@@ -165,8 +170,13 @@ impl NumericCholesky<'_> {
                     k = k_next;
                 }
             }
-            // 2. J's own columns.
-            for j in f..l {
+            // 2. J's own columns, two at a time where two remain.
+            let mut j = f;
+            while j + 1 < l {
+                own_pair(store, self.d_inv, sym.perm(), lp, nnz_l, f, j)?;
+                j += 2;
+            }
+            if j < l {
                 let pj = lp[j] as usize;
                 let lenj = len(j);
                 let mut dj = store[nnz_l + j];
@@ -200,14 +210,7 @@ impl NumericCholesky<'_> {
                         column: sym.perm()[j] as usize,
                     });
                 }
-                store[nnz_l + j] = dj;
-                let inv = 1.0 / dj;
-                if let Some(x) = self.d_inv.get_mut(j) {
-                    *x = inv;
-                }
-                for x in &mut store[pj..pj + lenj] {
-                    *x *= inv;
-                }
+                finish_pivot(store, self.d_inv, nnz_l, pj, lenj, j, dj);
             }
             // 3. J waits at the column of its first row below the block.
             if let Some(&row) = r_j.first() {
@@ -218,6 +221,218 @@ impl NumericCholesky<'_> {
             f = l;
         }
         self.factored = true;
+        Ok(())
+    }
+}
+
+/// Stores pivot d_j, its inverse (when kept) and column j of L (`lenj` entries at `pj`) over d_j.
+#[inline]
+fn finish_pivot(
+    store: &mut [f64],
+    d_inv: &mut [f64],
+    nnz_l: usize,
+    pj: usize,
+    lenj: usize,
+    j: usize,
+    dj: f64,
+) {
+    store[nnz_l + j] = dj;
+    let inv = 1.0 / dj;
+    if let Some(x) = d_inv.get_mut(j) {
+        *x = inv;
+    }
+    for x in &mut store[pj..pj + lenj] {
+        *x *= inv;
+    }
+}
+
+/// Step 2 for columns j and j + 1 of the supernode starting at f: the columns c < j update both
+/// in one pass (column j + 1's rows are column j's from its second on, so each entry of column c
+/// is loaded once for both), then j is finished and updates j + 1. Each column gets exactly the
+/// operations, in the order, of the one-column step (`add_scaled4` equals four axpys bit for bit).
+fn own_pair(
+    store: &mut [f64],
+    d_inv: &mut [f64],
+    perm: &[u32],
+    lp: &[u32],
+    nnz_l: usize,
+    f: usize,
+    j: usize,
+) -> Result<(), SparseError> {
+    let pj = lp[j] as usize;
+    let lenj = (lp[j + 1] - lp[j]) as usize;
+    if lenj == 0 || lp.get(j + 2).map(|&e| e as usize) != Some(pj + 2 * lenj - 1) {
+        return Err(SparseError::Internal);
+    }
+    let not_pd = |k: usize| SparseError::NotPositiveDefinite {
+        column: perm.get(k).map_or(k, |&p| p as usize),
+    };
+    {
+        let (lo, hi) = store.split_at_mut(pj);
+        let (hi, dv) = hi.split_at_mut(nnz_l.checked_sub(pj).ok_or(SparseError::Internal)?);
+        let (col_j, rest) = hi.split_at_mut(lenj);
+        let col_k = &mut rest[..lenj - 1];
+        let (mut dj, mut dk) = (dv[j], dv[j + 1]);
+        // Column c from row j + 1 on, and its scales for columns j and j + 1 (d_j and d_{j+1}
+        // lose L(j, c)^2 D_c and L(j + 1, c)^2 D_c, in the same order as one column at a time).
+        let mut scales = |c: usize| -> Result<(&[f64], f64, f64), SparseError> {
+            let pc = lp[c] as usize;
+            let ljc = lo[pc + (j - c - 1)];
+            let col = lo
+                .get(pc + (j - c)..pc + (j - c) + lenj)
+                .ok_or(SparseError::Internal)?;
+            let (s, u) = (ljc * dv[c], col[0] * dv[c]);
+            dj -= ljc * s;
+            dk -= col[0] * u;
+            Ok((col, s, u))
+        };
+        let (head, tail) = col_j.split_at_mut(1);
+        let mut c = f;
+        while c + 4 <= j {
+            let q = [scales(c)?, scales(c + 1)?, scales(c + 2)?, scales(c + 3)?];
+            let [(v0, s0, u0), (v1, s1, u1), (v2, s2, u2), (v3, s3, u3)] = q;
+            head[0] = (((head[0] - s0 * v0[0]) - s1 * v1[0]) - s2 * v2[0]) - s3 * v3[0];
+            let it = tail.iter_mut().zip(col_k.iter_mut());
+            let it = it.zip(&v0[1..]).zip(&v1[1..]).zip(&v2[1..]).zip(&v3[1..]);
+            for (((((x, y), &a), &b), &cc), &d) in it {
+                *x = (((*x - s0 * a) - s1 * b) - s2 * cc) - s3 * d;
+                *y = (((*y - u0 * a) - u1 * b) - u2 * cc) - u3 * d;
+            }
+            c += 4;
+        }
+        for c in c..j {
+            let (col, s, u) = scales(c)?;
+            head[0] -= s * col[0];
+            for ((x, y), &v) in tail.iter_mut().zip(col_k.iter_mut()).zip(&col[1..]) {
+                *x -= s * v;
+                *y -= u * v;
+            }
+        }
+        if !(dj > 0.0 && dj.is_finite()) {
+            return Err(not_pd(j));
+        }
+        dv[j] = dj;
+        dv[j + 1] = dk;
+    }
+    let dj = store[nnz_l + j];
+    finish_pivot(store, d_inv, nnz_l, pj, lenj, j, dj);
+    // Column j, finished, updates column j + 1 last, as c = j of the one-column step.
+    let pk = pj + lenj;
+    let mut dk = store[nnz_l + j + 1];
+    let (col_j, col_k) = store[pj..pk + lenj - 1].split_at_mut(lenj);
+    let ljc = col_j[0];
+    let s = ljc * dj;
+    dk -= ljc * s;
+    for (y, &v) in col_k.iter_mut().zip(&col_j[1..]) {
+        *y -= s * v;
+    }
+    if !(dk > 0.0 && dk.is_finite()) {
+        return Err(not_pd(j + 1));
+    }
+    finish_pivot(store, d_inv, nnz_l, pk, lenj - 1, j + 1, dk);
+    Ok(())
+}
+
+/// Columns kf..kl of a descendant supernode K in the factor's storage, read by the dense update of
+/// step 1.
+struct KCols<'s> {
+    store: &'s [f64],
+    lp: &'s [u32],
+    nnz_l: usize,
+    kf: usize,
+    kl: usize,
+}
+
+impl KCols<'_> {
+    /// Column c of K from its entry at K's row `jj` on (`m` entries), and that entry times D_c.
+    #[inline]
+    fn scaled(&self, c: usize, jj: usize, m: usize) -> Result<(&[f64], f64), SparseError> {
+        let off = self.lp[c] as usize + (self.kl - 1 - c) + jj;
+        let col = self.store.get(off..off + m).ok_or(SparseError::Internal)?;
+        let dc = self
+            .store
+            .get(self.nnz_l + c)
+            .ok_or(SparseError::Internal)?;
+        Ok((col, col[0] * dc))
+    }
+
+    /// acc = L_K(rows >= jj) D_K L_K(jj)^T, summed over K's columns in order (four at a time
+    /// where the column is long enough: the same operations).
+    fn accumulate(&self, jj: usize, acc: &mut [f64]) -> Result<(), SparseError> {
+        let m = acc.len();
+        let (col, s) = self.scaled(self.kf, jj, m)?;
+        for (x, &v) in acc.iter_mut().zip(col) {
+            *x = v * s;
+        }
+        let mut c = self.kf + 1;
+        while m >= FUSE_MIN && c + 4 <= self.kl {
+            let q = [
+                self.scaled(c, jj, m)?,
+                self.scaled(c + 1, jj, m)?,
+                self.scaled(c + 2, jj, m)?,
+                self.scaled(c + 3, jj, m)?,
+            ];
+            add_scaled4(acc, q, 1.0);
+            c += 4;
+        }
+        for c in c..self.kl {
+            let (col, s) = self.scaled(c, jj, m)?;
+            for (x, &v) in acc.iter_mut().zip(col) {
+                *x += v * s;
+            }
+        }
+        Ok(())
+    }
+
+    /// [`Self::accumulate`] for rows jj (into `acc`) and jj + 1 (into `below`, one entry shorter)
+    /// in one pass over K: each accumulator gets exactly the operations, in the order, that
+    /// [`Self::accumulate`] would give it (`add_scaled4` equals four axpys bit for bit).
+    fn accumulate_pair(
+        &self,
+        jj: usize,
+        acc: &mut [f64],
+        below: &mut [f64],
+    ) -> Result<(), SparseError> {
+        let m = acc.len();
+        if below.len() + 1 != m || m < 2 {
+            return Err(SparseError::Internal);
+        }
+        let scales = |c: usize| -> Result<(&[f64], f64, f64), SparseError> {
+            let (col, s) = self.scaled(c, jj, m)?;
+            let dc = self
+                .store
+                .get(self.nnz_l + c)
+                .ok_or(SparseError::Internal)?;
+            Ok((col, s, col[1] * dc))
+        };
+        let (head, tail) = acc.split_at_mut(1);
+        let (col, s, u) = scales(self.kf)?;
+        head[0] = col[0] * s;
+        for ((x, y), &v) in tail.iter_mut().zip(below.iter_mut()).zip(&col[1..]) {
+            *x = v * s;
+            *y = v * u;
+        }
+        let mut c = self.kf + 1;
+        while c + 4 <= self.kl {
+            let q = [scales(c)?, scales(c + 1)?, scales(c + 2)?, scales(c + 3)?];
+            let [(v0, s0, u0), (v1, s1, u1), (v2, s2, u2), (v3, s3, u3)] = q;
+            head[0] = (((head[0] + v0[0] * s0) + v1[0] * s1) + v2[0] * s2) + v3[0] * s3;
+            let it = tail.iter_mut().zip(below.iter_mut());
+            let it = it.zip(&v0[1..]).zip(&v1[1..]).zip(&v2[1..]).zip(&v3[1..]);
+            for (((((x, y), &a), &b), &cc), &d) in it {
+                *x = (((*x + a * s0) + b * s1) + cc * s2) + d * s3;
+                *y = (((*y + a * u0) + b * u1) + cc * u2) + d * u3;
+            }
+            c += 4;
+        }
+        for c in c..self.kl {
+            let (col, s, u) = scales(c)?;
+            head[0] += col[0] * s;
+            for ((x, y), &v) in tail.iter_mut().zip(below.iter_mut()).zip(&col[1..]) {
+                *x += v * s;
+                *y += v * u;
+            }
+        }
         Ok(())
     }
 }
