@@ -259,9 +259,14 @@ fn own_pair(
     f: usize,
     j: usize,
 ) -> Result<(), SparseError> {
-    let pj = lp[j] as usize;
-    let lenj = (lp[j + 1] - lp[j]) as usize;
-    if lenj == 0 || lp.get(j + 2).map(|&e| e as usize) != Some(pj + 2 * lenj - 1) {
+    // Columns j and j + 1 end where a supernode's must, inside L's values, with d_j and d_{j+1}
+    // after them: every index below is then in bounds.
+    let Some(&[pj, ej, ek]) = lp.get(j..j + 3) else {
+        return Err(SparseError::Internal);
+    };
+    let (pj, ej, ek) = (pj as usize, ej as usize, ek as usize);
+    let lenj = ej.checked_sub(pj).ok_or(SparseError::Internal)?;
+    if lenj == 0 || ek != pj + 2 * lenj - 1 || ek > nnz_l || nnz_l + j + 2 > store.len() {
         return Err(SparseError::Internal);
     }
     let not_pd = |k: usize| SparseError::NotPositiveDefinite {
@@ -277,11 +282,13 @@ fn own_pair(
         // lose L(j, c)^2 D_c and L(j + 1, c)^2 D_c, in the same order as one column at a time).
         let mut scales = |c: usize| -> Result<(&[f64], f64, f64), SparseError> {
             let pc = lp[c] as usize;
-            let ljc = lo[pc + (j - c - 1)];
+            // L(j, c), then column c from row j + 1 on.
             let col = lo
-                .get(pc + (j - c)..pc + (j - c) + lenj)
+                .get(pc + (j - c - 1)..pc + (j - c) + lenj)
                 .ok_or(SparseError::Internal)?;
-            let (s, u) = (ljc * dv[c], col[0] * dv[c]);
+            let (ljc, col) = (col[0], &col[1..]);
+            let dc = *dv.get(c).ok_or(SparseError::Internal)?;
+            let (s, u) = (ljc * dc, col[0] * dc);
             dj -= ljc * s;
             dk -= col[0] * u;
             Ok((col, s, u))
