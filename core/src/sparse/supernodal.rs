@@ -8,8 +8,12 @@
 //!    K has a row in, t = L_K(rows >= j) D_K L_K(j)^T is summed densely over K's columns (one
 //!    contiguous axpy per column of K) and subtracted from column j by a relative index map (a
 //!    K of one column, most of them in 2D, subtracts its products directly: the same operations);
+//!    two consecutive target columns j, j + 1 of K take one pass over K's entries when the
+//!    accumulator holds both (`KCols::accumulate_pair`);
 //! 2. J's own columns, left to right: column j minus L(j, c) D_c times column c (c < j in J), a
-//!    contiguous axpy since column j's rows are a suffix of column c's;
+//!    contiguous axpy since column j's rows are a suffix of column c's; columns j and j + 1 take
+//!    their updates from the columns before them in one pass (`own_pair`), then j updates j + 1.
+//!    Both pairings give each column exactly the one-column operations in the same order.
 //! 3. J joins the list of the column its first row below the block belongs to.
 //!
 //! Rounding: every entry is c minus a sum of products l_ik (l_jk d_k), then times fl(1 / d_j),
