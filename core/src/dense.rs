@@ -33,8 +33,12 @@ pub fn sym_eig(a: &[f64], k: usize, w: &mut [f64], v: &mut [f64]) -> Result<(), 
     if k > MAX_SMALL || a.len() < k * k || w.len() < k || v.len() < k * k {
         return Err(DenseError::TooLarge);
     }
-    if k <= MAX_D {
-        jacobi(a, k, w, v, &mut [0.0f64; MAX_D * MAX_D])
+    if k == 3 {
+        // The 3D retraction's and rounding's size, fixed at compile time: the same operations
+        // with the loops unrolled and the bounds checks folded away.
+        jacobi::<3>(a, k, w, v, &mut [0.0f64; MAX_D * MAX_D])
+    } else if k <= MAX_D {
+        jacobi::<0>(a, k, w, v, &mut [0.0f64; MAX_D * MAX_D])
     } else {
         jacobi_large(a, k, w, v)
     }
@@ -43,20 +47,26 @@ pub fn sym_eig(a: &[f64], k: usize, w: &mut [f64], v: &mut [f64]) -> Result<(), 
 /// [`jacobi`] with a working copy of up to [`MAX_SMALL`]^2 entries.
 #[inline(never)]
 fn jacobi_large(a: &[f64], k: usize, w: &mut [f64], v: &mut [f64]) -> Result<(), DenseError> {
-    jacobi(a, k, w, v, &mut [0.0f64; MAX_SMALL * MAX_SMALL])
+    jacobi::<0>(a, k, w, v, &mut [0.0f64; MAX_SMALL * MAX_SMALL])
 }
 
 /// [`sym_eig`] on the working copy `m` (at least k*k entries; the caller checked the lengths).
+/// `K` > 0 is k known at compile time (a different `k` is an error); 0 takes `k` as given.
 ///
 /// About 100 lines because the algorithm is: cyclic Jacobi sweeps with Rutishauser's rotations on
 /// one local copy, then the eigenpairs sorted.
-fn jacobi(
+fn jacobi<const K: usize>(
     a: &[f64],
     k: usize,
     w: &mut [f64],
     v: &mut [f64],
     m: &mut [f64],
 ) -> Result<(), DenseError> {
+    if K > 0 && k != K {
+        return Err(DenseError::TooLarge);
+    }
+    let k = if K > 0 { K } else { k };
+    let (a, w, v) = (&a[..k * k], &mut w[..k], &mut v[..k * k]);
     let m = &mut m[..k * k];
     let mut scale: f64 = 0.0;
     for c in 0..k {
@@ -177,6 +187,25 @@ pub fn stiefel_projection(
     if d > MAX_D || r > MAX_SMALL || a.len() < r * d || out.len() < r * d {
         return Err(DenseError::TooLarge);
     }
+    if d == 3 {
+        project::<3>(a, r, d, out)
+    } else {
+        project::<0>(a, r, d, out)
+    }
+}
+
+/// [`stiefel_projection`] after its checks; `D` > 0 is d known at compile time (as in
+/// [`jacobi`]): the same operations either way.
+fn project<const D: usize>(
+    a: &[f64],
+    r: usize,
+    d: usize,
+    out: &mut [f64],
+) -> Result<(), DenseError> {
+    if D > 0 && d != D {
+        return Err(DenseError::TooLarge);
+    }
+    let d = if D > 0 { D } else { d };
     let g = gram(a, r, d);
     let h = if d == 2 {
         inv_sqrt_2x2(&g)?
@@ -206,12 +235,16 @@ fn inv_sqrt_eig(g: &[f64; MAX_D * MAX_D], d: usize) -> Result<[f64; MAX_D * MAX_
     if !(w[d - 1] > w[0] * GRAM_RANK_TOL) || w[d - 1] <= 0.0 {
         return Err(DenseError::Singular);
     }
+    let mut sq = [0.0f64; MAX_D];
+    for (x, &wl) in sq.iter_mut().zip(&w[..d]) {
+        *x = libm::sqrt(wl);
+    }
     let mut h = [0.0f64; MAX_D * MAX_D];
     for p in 0..d {
         for q in 0..d {
             let mut s = 0.0;
             for l in 0..d {
-                s += v[l * d + p] * v[l * d + q] / libm::sqrt(w[l]);
+                s += v[l * d + p] * v[l * d + q] / sq[l];
             }
             h[q * d + p] = s;
         }
