@@ -54,7 +54,9 @@ fn jacobi_large(a: &[f64], k: usize, w: &mut [f64], v: &mut [f64]) -> Result<(),
 /// `K` > 0 is k known at compile time (a different `k` is an error); 0 takes `k` as given.
 ///
 /// About 100 lines because the algorithm is: cyclic Jacobi sweeps with Rutishauser's rotations on
-/// one local copy, then the eigenpairs sorted.
+/// one local copy, then the eigenpairs sorted. Never inlined: inlined into its callers, the
+/// unrolled d = 3 sweep grew the Cortex-M7 image's stack high-water mark by 184 bytes (32 as it is).
+#[inline(never)]
 fn jacobi<const K: usize>(
     a: &[f64],
     k: usize,
