@@ -355,15 +355,22 @@ struct KCols<'s> {
 }
 
 impl KCols<'_> {
-    /// Column c of K from its entry at K's row `jj` on (`m` entries), and that entry times D_c.
+    /// Column c of K from its entry at K's row `jj` on (`m` entries), and D_c.
     #[inline]
-    fn scaled(&self, c: usize, jj: usize, m: usize) -> Result<(&[f64], f64), SparseError> {
+    fn column(&self, c: usize, jj: usize, m: usize) -> Result<(&[f64], f64), SparseError> {
         let off = self.lp[c] as usize + (self.kl - 1 - c) + jj;
         let col = self.store.get(off..off + m).ok_or(SparseError::Internal)?;
         let dc = self
             .store
             .get(self.nnz_l + c)
             .ok_or(SparseError::Internal)?;
+        Ok((col, *dc))
+    }
+
+    /// [`Self::column`] with its first entry times D_c, the scale of row jj's update.
+    #[inline]
+    fn scaled(&self, c: usize, jj: usize, m: usize) -> Result<(&[f64], f64), SparseError> {
+        let (col, dc) = self.column(c, jj, m)?;
         Ok((col, col[0] * dc))
     }
 
@@ -409,12 +416,8 @@ impl KCols<'_> {
             return Err(SparseError::Internal);
         }
         let scales = |c: usize| -> Result<(&[f64], f64, f64), SparseError> {
-            let (col, s) = self.scaled(c, jj, m)?;
-            let dc = self
-                .store
-                .get(self.nnz_l + c)
-                .ok_or(SparseError::Internal)?;
-            Ok((col, s, col[1] * dc))
+            let (col, dc) = self.column(c, jj, m)?;
+            Ok((col, col[0] * dc, col[1] * dc))
         };
         let (head, tail) = acc.split_at_mut(1);
         let (col, s, u) = scales(self.kf)?;
