@@ -67,7 +67,7 @@ pub fn sym_block(y: &[f64], x: &[f64], r: usize, d: usize, out: &mut [f64; MAX_D
 
 /// out_i -= a_i * s_i for every block, with s the d x d blocks given in `blocks` (n * d * d).
 pub fn sub_block_products(a: &[f64], blocks: &[f64], shape: Shape, out: &mut [f64]) {
-    if let Some(()) = with_dim_rank!(
+    if let Some(()) = with_dim_rank_or_vector!(
         shape.d,
         shape.r,
         sub_block_products_dr,

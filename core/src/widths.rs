@@ -1,13 +1,15 @@
-//! Dispatch on sizes known at compile time: the staircase's ranks (2 to 10) and d (2, 3).
+//! Dispatch on sizes known at compile time: the staircase's ranks (2 to 10), single vectors (1)
+//! and d (2, 3).
 //!
 //! A kernel written for `const` widths turns each row or block update into straight-line code; the
 //! same operations run in the same order as in its general form, so results are bit-identical.
 //! Sizes outside the table give `None`, and the caller runs the general loop.
 
-/// `Some($f::<W>(args))` for W in 2..=10, `None` otherwise.
+/// `Some($f::<W>(args))` for W in 1..=10, `None` otherwise.
 macro_rules! with_width {
     ($w:expr, $f:ident, $($a:expr),*) => {
         match $w {
+            1 => Some($f::<1>($($a),*)),
             2 => Some($f::<2>($($a),*)),
             3 => Some($f::<3>($($a),*)),
             4 => Some($f::<4>($($a),*)),
@@ -43,6 +45,18 @@ macro_rules! with_dim_rank {
             9 => Some($f::<$d, 9>($($a),*)),
             10 => Some($f::<$d, 10>($($a),*)),
             _ => None,
+        }
+    };
+}
+
+/// [`with_dim_rank!`] with rank 1 too: the products the saddle escape's eigen-solver and the
+/// preconditioner's power iteration take on single vectors.
+macro_rules! with_dim_rank_or_vector {
+    ($d:expr, $r:expr, $f:ident, $($a:expr),*) => {
+        match ($d, $r) {
+            (2, 1) => Some($f::<2, 1>($($a),*)),
+            (3, 1) => Some($f::<3, 1>($($a),*)),
+            _ => with_dim_rank!($d, $r, $f, $($a),*),
         }
     };
 }

@@ -267,7 +267,7 @@ fn check_matrix(m: &Sym, ordering: Ordering<'_>, rng: &mut Rng) {
         for (p, q) in z.iter().zip(&x) {
             assert_eq!(p.to_bits(), q.to_bits(), "nrhs {nrhs}: {p} vs {q}");
         }
-        // Every width (the fixed-width kernels for 2 to 10, the general loop beyond) solves each
+        // Every width (the fixed-width kernels for 1 to 10, the general loop beyond) solves each
         // column exactly as the one-column solve does: the same operations in the same order.
         for (c, xc) in (0..nrhs).map(|c| (c, x.iter().skip(c).step_by(nrhs))) {
             let mut one: Vec<f64> = (0..n).map(|r| b[(r, c)]).collect();

@@ -66,7 +66,7 @@ fn q_products_match_dense_q_tilde() {
         let mut b = Buffers::new();
         let mut arena = Arena::new(&mut b.f);
         let mut dm = DataMatrices::new(&graph, 11, &mut arena).unwrap();
-        // Ranks 1 and 11 take the general loops, 2 to 10 the fixed-width kernels.
+        // Rank 11 takes the general loops, 1 to 10 the fixed-width kernels.
         for r in [1, 2, 3, 4, 5, 6, 8, 10, 11] {
             // Y (r x dn, column-major) with deterministic pseudo-random entries.
             let y = DMatrix::from_fn(r, d * n, |i, j| {

@@ -121,7 +121,7 @@ impl<'a, 'g> DataMatrices<'a, 'g> {
         let d = self.d;
         let bs = r * d;
         let rhs = &mut self.rhs[..self.n * r];
-        if let Some(r) = with_dim_rank!(
+        if let Some(r) = with_dim_rank_or_vector!(
             d,
             r,
             translational_dr,

@@ -136,14 +136,8 @@ pub fn connection_laplacian_product(
     r: usize,
     out: &mut [f64],
 ) {
-    if let Some(()) = with_dim_rank!(d, r, product_dr, edges, y, out) {
+    if let Some(()) = with_dim_rank_or_vector!(d, r, product_dr, edges, y, out) {
         return;
-    }
-    // Rank 1: the power iteration for the preconditioner's regularization.
-    match (d, r) {
-        (2, 1) => return product_dr::<2, 1>(edges, y, out),
-        (3, 1) => return product_dr::<3, 1>(edges, y, out),
-        _ => {}
     }
     out.fill(0.0);
     for e in edges {

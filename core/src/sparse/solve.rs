@@ -420,19 +420,6 @@ impl NumericCholesky<'_> {
     ) -> Result<(), SparseError> {
         self.check_solve(sym, y.len(), nrhs)?;
         let (lp, li) = (sym.l_col_ptr(), sym.l_rows());
-        if nrhs == 1 {
-            for j in 0..self.n {
-                let yj = y[j];
-                if yj == 0.0 {
-                    continue;
-                }
-                let range = lp[j] as usize..lp[j + 1] as usize;
-                for (&i, &l) in li.col(j).iter().zip(&self.store[range]) {
-                    y[i as usize] -= l * yj;
-                }
-            }
-            return Ok(());
-        }
         let (lx, parent) = (&self.store[..], sym.parent());
         if let Some(()) = with_width!(nrhs, forward_fixed, lp, li, lx, parent, self.n, y) {
             return Ok(());
@@ -481,17 +468,6 @@ impl NumericCholesky<'_> {
         self.check_solve(sym, y.len(), nrhs)?;
         let (lp, li, parent) = (sym.l_col_ptr(), sym.l_rows(), sym.parent());
         let (lx, n) = (&self.store[..], self.n);
-        if nrhs == 1 {
-            backward_order(lp, parent, n, |j, split| {
-                let (col, v) = (li.col(j), &lx[lp[j] as usize..lp[j + 1] as usize]);
-                let mut s = y[j];
-                for k in (split..col.len()).chain(0..split) {
-                    s -= v[k] * y[col[k] as usize];
-                }
-                y[j] = s;
-            });
-            return Ok(());
-        }
         let fixed = with_width!(
             nrhs,
             backward_fixed,
