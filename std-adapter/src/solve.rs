@@ -199,8 +199,12 @@ pub fn solve_graph_observed(
     if !unlimited {
         return solve_in_planned(graph, opts, on_event, Orders::Lent);
     }
+    // A first solve that will be repeated at r_max when it ends max_rank_reached skips the tail
+    // that would be thrown away ([`Options::stop_at_max_rank`]).
+    let r_first = opts.first_rank(graph.d());
     let mut cur = Options {
-        r_max: opts.first_rank(graph.d()),
+        r_max: r_first,
+        stop_at_max_rank: opts.stop_at_max_rank || r_first < opts.r_max,
         ..*opts
     };
     let (mut plan_s, mut solve_s) = (0.0, 0.0);
@@ -213,6 +217,7 @@ pub fn solve_graph_observed(
         let next = if ended(Status::MaxRankReached) && cur.r_max < opts.r_max {
             Options {
                 r_max: opts.r_max,
+                stop_at_max_rank: opts.stop_at_max_rank,
                 ..cur
             }
         } else if ended(Status::GapAboveTolerance) && !cur.residual_copy {

@@ -91,3 +91,40 @@ fn noisy_small_graphs_reach_a_solved_relaxation() {
         assert!(r.lower_bound <= r.cost && r.lower_bound >= r.sdp_value - 1e-3 * r.sdp_value.abs());
     }
 }
+
+/// `Options::stop_at_max_rank` (the host's first solve when it will climb): the staircase's end
+/// as it stands, the best rounding of its levels with no bound and no refinement, which is the
+/// rounding the full tail starts from, in less work.
+#[test]
+fn a_solve_stopped_at_max_rank_returns_its_best_rounding_unbounded() {
+    let (kappa, seed) = CASES[0];
+    let c = cube(&CubeParams {
+        kappa,
+        ..CubeParams::new(3, 8, seed)
+    });
+    let g = Graph::new(3, c.n, &c.edges, &[], &[]).unwrap();
+    let at = |stop| Options {
+        r_max: 3,
+        stop_at_max_rank: stop,
+        ..Options::default()
+    };
+    let tail = solve_graph(&g, &at(false)).unwrap().report;
+    let stopped = solve_graph(&g, &at(true)).unwrap().report;
+    assert_eq!(tail.status, Status::MaxRankReached, "{tail:?}");
+    assert_eq!(stopped.status, Status::MaxRankReached, "{stopped:?}");
+    assert!(!stopped.certified && !stopped.sdp_certified);
+    assert_eq!(stopped.lower_bound, f64::NEG_INFINITY);
+    assert!(tail.lower_bound.is_finite() && tail.lower_bound <= tail.cost);
+    assert_eq!(stopped.cost.to_bits(), tail.rounded_cost.to_bits());
+    assert_eq!(stopped.rounded_cost.to_bits(), tail.rounded_cost.to_bits());
+    assert_eq!(stopped.rank, 3);
+    assert_eq!(stopped.solution_rank, tail.solution_rank);
+    // The tail's loose bound takes certificate factorizations; its refinement from a rank-d
+    // point has nothing to refine.
+    let (t, s) = (tail.counters, stopped.counters);
+    assert!(
+        s.certificate_factorizations < t.certificate_factorizations,
+        "{t:?} {s:?}"
+    );
+    assert!(s.rtr_iterations <= t.rtr_iterations && s.q_products < t.q_products);
+}

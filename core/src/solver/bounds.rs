@@ -27,7 +27,8 @@ pub(super) struct Bound {
 }
 
 impl Bound {
-    const NONE: Bound = Bound {
+    /// No bound proven.
+    pub(super) const NONE: Bound = Bound {
         lower_bound: f64::NEG_INFINITY,
         proven_eta: f64::INFINITY,
         floor: 0.0,

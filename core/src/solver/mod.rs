@@ -48,7 +48,7 @@ use crate::trust_region::{Clock, Counters, NoClock};
 use crate::workspace::Arena;
 use phases::Phases;
 use setup::Persistent;
-use verify::verify_and_round;
+use verify::{verify_and_round, Estimate};
 
 /// Solve a connected graph. `poses` receives the estimate (length n).
 pub fn solve_connected(
@@ -104,6 +104,7 @@ fn solve_connected_into<'a>(
         opts: *opts,
         amplification: init.amplification,
         proof: None,
+        candidate_rank: 0,
     };
     let t_init = phases.clock.micros();
     // Staircase (Algorithm 1), verifying at every rank, up to the rank the memory allows.
@@ -123,22 +124,29 @@ fn solve_connected_into<'a>(
     let mut shape = Shape { r: stair.r, d, n };
     let verified = stair.end == StairEnd::Verified;
     let mut round_us = 0;
-    let mut est = verify_and_round(
-        &mut phases,
-        p.y,
-        &mut shape,
-        verified,
-        stair.value,
-        opts,
-        &stair_opts,
-        init.amplification,
-        &mut counters,
-        &mut round_us,
-    )?;
+    // A caller that solves again at a larger r_max wants no tail after max_rank_reached.
+    let stopped = stair.end == StairEnd::MaxRank && opts.stop_at_max_rank;
+    let mut est = if stopped {
+        Estimate::unbounded(&phases, &stair, opts)
+    } else {
+        verify_and_round(
+            &mut phases,
+            p.y,
+            &mut shape,
+            verified,
+            stair.value,
+            opts,
+            &stair_opts,
+            init.amplification,
+            &mut counters,
+            &mut round_us,
+        )?
+    };
     // Not proven optimal: refine the rounded estimate locally on SE(d)^n (the trust region at
     // rank d), within the budgets; the better of the two is returned.
     est.rounded_cost = est.cost;
-    if !(verified && est.cost - est.bound.lower_bound <= est.allowed) {
+    let proven = verified && est.cost - est.bound.lower_bound <= est.allowed;
+    if !(stopped || proven) {
         phases.refine(p.y, shape, &opts.rtr, &mut counters)?;
         est.cost = phases.best;
         est.allowed = opts.allowed_gap(est.cost);

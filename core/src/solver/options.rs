@@ -84,6 +84,12 @@ pub struct Options {
     /// Default 0 (the norm bound alone): on sphere2500 and city10000 the tries double or triple
     /// the solve time (measured in the README).
     pub rigorous_tries: usize,
+    /// Return as soon as the staircase ends at its largest rank with the certificate failed
+    /// (`max_rank_reached`): no loose bound (its lower bound is -inf), no local refinement; the
+    /// estimate is the best rounding of the levels. For a caller that then solves again with a
+    /// larger r_max, as the host adapter does after its first solve in the first rank's
+    /// workspace: the tail it skips would be thrown away. Off by default.
+    pub stop_at_max_rank: bool,
 }
 
 impl Default for Options {
@@ -108,6 +114,7 @@ impl Default for Options {
             residual_copy: false,
             hold_certificate_analysis: true,
             rigorous_tries: 0,
+            stop_at_max_rank: false,
         }
     }
 }

@@ -62,6 +62,8 @@ pub(super) struct Phases<'s, 'a, 'g> {
     pub amplification: f64,
     /// What the last verification proved at its point, when it proved the aimed shift.
     pub proof: Option<Proof>,
+    /// Numerical rank of the last candidate's Y ([`Levels::candidate`]).
+    pub candidate_rank: usize,
 }
 
 impl<'a, 'g> Phases<'_, 'a, 'g> {
@@ -407,7 +409,8 @@ impl Levels for Phases<'_, '_, '_> {
         shape: Shape,
         _counters: &mut Counters,
     ) -> Result<(), SolveError> {
-        self.round(y, shape).map(|_| ())
+        self.candidate_rank = self.round(y, shape)?.0;
+        Ok(())
     }
 
     fn out_of_time(&mut self) -> bool {

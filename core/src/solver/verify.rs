@@ -34,6 +34,22 @@ pub(super) struct Estimate {
 }
 
 impl Estimate {
+    /// The estimate of a staircase that ended at its largest rank, as it stands: the best rounding
+    /// of its levels, with no bound ([`Options::stop_at_max_rank`]).
+    pub fn unbounded(phases: &Phases<'_, '_, '_>, stair: &StairResult, opts: &Options) -> Self {
+        Estimate {
+            cost: phases.best,
+            rounded_cost: phases.best,
+            sdp_value: stair.value.unwrap_or(f64::NAN),
+            allowed: opts.allowed_gap(phases.best),
+            bound: Bound::NONE,
+            solution_rank: phases.candidate_rank,
+            polish: 0,
+            rank: stair.r,
+            final_escape: false,
+        }
+    }
+
     /// The report of this estimate after `stair`: what was proven, and the work that proved it.
     #[inline(always)]
     pub fn report(
@@ -92,7 +108,11 @@ impl Estimate {
 /// a saddle of small negative curvature (in (-eta_c, -eta_needed)): it is escaped to rank r + 1
 /// (up to `stair.r_max`) as the staircase would, and verification starts again there; `shape`
 /// is then the new rank. A bound proven at an earlier point stays true and is kept if better.
+///
+/// Always inlined, like the solve's other steps: on its own it adds a frame to the deepest path
+/// (704 bytes more stack on the Cortex-M7 image when a branch around its call kept it out of line).
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 pub(super) fn verify_and_round(
     phases: &mut Phases<'_, '_, '_>,
     y: &mut [f64],
