@@ -92,6 +92,9 @@ pub(super) fn row_starts(parent: &[u32], l_col_ptr: &[u32], start: &mut [u32]) -
     next as usize
 }
 
+/// The flag of a supernode's last column in [`l_rows`]'s cursors.
+const JUMP: u32 = 1 << 31;
+
 /// L's row indices from C's pattern and the tree (scratch: 2n indices); `None` only walks
 /// them (the same scratch, for [`SymbolicTree::dry_finish`]).
 pub(super) fn l_rows(
@@ -107,11 +110,49 @@ pub(super) fn l_rows(
     let l_next = s.idx(n)?;
     mark.fill(NONE);
     l_next.copy_from_slice(&l_col_ptr[..n]);
+    // Shared rows (`start` not empty) hold a supernode f..l's rows once: f + 1..=l, written here,
+    // then the rows below it, each written once through column l, to which the walk jumps from
+    // any column of the supernode it enters (each of them has every row below the supernode:
+    // struct(L_j) = {j + 1} ∪ struct(L_{j+1})). A column j < l keeps l, flagged by JUMP, in
+    // `l_next[j]` instead of a cursor (cursors stay below JUMP: the flag is used only then). The
+    // rows are those of the column-by-column walk, which visits each entry of L.
+    let shared = !start.is_empty() && l_col_ptr.get(n).is_some_and(|&nnz| nnz < JUMP);
+    if shared {
+        let mut j = 0;
+        while j < n {
+            let f = j;
+            while continues(parent, l_col_ptr, j) {
+                j += 1;
+            }
+            l_next[f..j].fill(JUMP | j as u32);
+            if let Some(rows) = l_row_idx.as_deref_mut() {
+                let at = *start.get(f).ok_or(SparseError::Internal)? as usize;
+                let inside = rows
+                    .get_mut(at..at + (j - f))
+                    .ok_or(SparseError::Internal)?;
+                for (t, r) in inside.iter_mut().enumerate() {
+                    *r = (f + 1 + t) as u32;
+                }
+            }
+            j += 1;
+        }
+    }
     for k in 0..n {
         mark[k] = k as u32;
         for &i in &c.row_idx[c.col_range(k)] {
             let mut x = i as usize;
             while mark[x] != k as u32 {
+                if shared && l_next[x] & JUMP != 0 {
+                    let last = (l_next[x] & !JUMP) as usize;
+                    // k inside the supernode: one of the rows written above, where the walk ends.
+                    if last >= k {
+                        break;
+                    }
+                    x = last;
+                    if mark[x] == k as u32 {
+                        break;
+                    }
+                }
                 mark[x] = k as u32;
                 let slot = l_next[x] as usize;
                 if slot >= l_col_ptr[x + 1] as usize {
