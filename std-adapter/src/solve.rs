@@ -181,7 +181,9 @@ impl Clock for Observed<'_> {
 /// The workspace grows on demand when no work or memory limit is set. The first solve runs in the
 /// plan for the first rank only, which is where every benchmark dataset certifies. The graph is
 /// solved again, from the start, only when that solve fell short for lack of memory:
-/// - it ended `max_rank_reached` (it needed a saddle escape): again in the plan for r_max;
+/// - it ended `max_rank_reached` (it needed a saddle escape): again in the plan for r_max (that
+///   first solve stops as soon as its staircase does, [`Options::stop_at_max_rank`], since the
+///   bound and refinement after it would be thrown away);
 /// - it ended `gap_above_tolerance` without [`Options::residual_copy`]: again with the copy of the
 ///   certificate matrix, whose a posteriori rounding floor is far tighter on long trajectories.
 ///
