@@ -310,7 +310,9 @@ fn empty_report() -> Report {
 pub fn status_words(s: Status) -> &'static str {
     match s {
         Status::GloballyOptimal => "globally optimal (certified within the gap tolerance)",
-        Status::RelaxationNotExact => "not certified: the relaxation is not exact here",
+        Status::RelaxationNotExact => {
+            "not certified: rounding stays above the relaxation's value (likely not exact here)"
+        }
         Status::GapAboveTolerance => "not certified: the provable gap is above the tolerance",
         Status::MaxRankReached => "not certified: the staircase reached its largest rank",
         Status::BudgetExhausted => "not certified: a work budget ran out",

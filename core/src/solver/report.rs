@@ -15,7 +15,8 @@ pub enum Status {
     /// The estimate is proven globally optimal (within `gap_tol`).
     GloballyOptimal,
     /// The relaxation is solved (valid lower bound) but rounding leaves a real gap: the rounded
-    /// cost exceeds the SDP value F(Y) by more than the gap tolerance (the relaxation is not exact).
+    /// cost exceeds the SDP value F(Y) by more than the gap tolerance, as when the relaxation is
+    /// not exact (which this does not prove; a `solution_rank` above d is the evidence).
     RelaxationNotExact,
     /// The relaxation is solved and rounding attains the SDP value, but the provable bound is looser
     /// than the gap tolerance (the floating-point floor of the factorization, or the budget, did not
