@@ -25,11 +25,23 @@ pub fn permute_rows(
     let len = sym.n().saturating_mul(nrhs);
     check_len(x.len(), len)?;
     check_len(out.len(), len)?;
+    if let Some(()) = with_width!(nrhs, permute_fixed, sym.perm(), x, out) {
+        return Ok(());
+    }
     for (k, &p) in sym.perm().iter().enumerate() {
         let p = p as usize;
         out[k * nrhs..(k + 1) * nrhs].copy_from_slice(&x[p * nrhs..(p + 1) * nrhs]);
     }
     Ok(())
+}
+
+/// [`permute_rows`] for rows of W entries: each row one fixed-size copy, not a call to memcpy.
+fn permute_fixed<const W: usize>(perm: &[u32], x: &[f64], out: &mut [f64]) {
+    let (xs, _) = x.as_chunks::<W>();
+    let (os, _) = out.as_chunks_mut::<W>();
+    for (o, &p) in os.iter_mut().zip(perm) {
+        *o = xs[p as usize];
+    }
 }
 
 /// `out[perm[k], :] = y[k, :]`: factor order back to original order.
