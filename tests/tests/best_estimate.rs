@@ -128,3 +128,34 @@ fn a_solve_stopped_at_max_rank_returns_its_best_rounding_unbounded() {
     );
     assert!(s.rtr_iterations <= t.rtr_iterations && s.q_products < t.q_products);
 }
+
+/// Where rounding stays above the relaxation, the bound's search below the aimed shift is left to
+/// the polished point (whose search supersedes it), and polishing stops once the aimed shift is
+/// proven: one polishing round, and per staircase level the verification's two factorizations,
+/// plus four for the bound (the failed target, the floor's refactorization, then the polished
+/// point's shift and target). Before, the unpolished point's log-bisection took six more, and a
+/// second round polished a point whose shift could not shrink.
+#[test]
+fn an_inexact_relaxation_is_bounded_without_a_search_the_polishing_supersedes() {
+    let c = cube(&CubeParams {
+        kappa: 5.0,
+        ..CubeParams::new(3, 8, 0)
+    });
+    let g = Graph::new(3, c.n, &c.edges, &[], &[]).unwrap();
+    let r = solve_graph(&g, &Options::default()).unwrap().report;
+    assert_eq!(r.status, Status::RelaxationNotExact, "{r:?}");
+    assert!(r.sdp_certified && r.lower_bound <= r.cost);
+    assert_eq!(r.polish_rounds, 1, "{r:?}");
+    let levels = r.counters.staircase_levels;
+    assert!(
+        r.counters.certificate_factorizations <= 2 * levels + 4,
+        "{:?}",
+        r.counters
+    );
+    // The polished point's search reached the aimed shift: the bound is within the gap tolerance
+    // of the SDP value (0.9 gap_tol |F(Y)| for the shift, and the floor).
+    assert!(
+        r.sdp_value - r.lower_bound <= 1e-6 * r.sdp_value.abs(),
+        "{r:?}"
+    );
+}

@@ -24,6 +24,12 @@ pub(super) struct Bound {
     /// S + target I failed to factor (target: the shift the gap tolerance needs): the bound is
     /// limited by lambda_min(S) < -target at this point, not by the floor.
     pub shift_limited: bool,
+    /// The shift the gap tolerance asks for was proven: polishing cannot prove a smaller one.
+    pub at_target: bool,
+    /// The target failed and the search between it and the proven shift was left to the polished
+    /// point (see [`best_bound`]'s `defer`): `proven_eta` is the shift proven first, not the
+    /// smallest provable here.
+    pub deferred: bool,
 }
 
 impl Bound {
@@ -35,6 +41,8 @@ impl Bound {
         rigorous_lower_bound: f64::NEG_INFINITY,
         rigorous_certified: false,
         shift_limited: false,
+        at_target: false,
+        deferred: false,
     };
 }
 
@@ -80,6 +88,8 @@ struct ShiftSearch<'t> {
     last: Option<f64>,
     /// Whether a shift test at the target failed.
     target_failed: bool,
+    /// Whether the search below a failed target was skipped (`defer`).
+    deferred: bool,
 }
 
 impl ShiftSearch<'_> {
@@ -93,7 +103,8 @@ impl ShiftSearch<'_> {
     }
 
     /// The certificate held at opts.eta: shifts down to `target` (what the gap tolerance needs) are
-    /// tried by log-bisection, each a numeric refactorization of the same symbolic analysis.
+    /// tried by log-bisection, each a numeric refactorization of the same symbolic analysis (not
+    /// with `defer`: then only the target).
     fn smallest(
         &mut self,
         cert: &mut Certificate<'_, '_>,
@@ -101,6 +112,7 @@ impl ShiftSearch<'_> {
         target: f64,
         fresh: bool,
         proof: Option<(Proof, bool)>,
+        defer: bool,
     ) -> Result<Option<f64>, SolveError> {
         let mut best = None;
         let mut hi = opts.eta;
@@ -118,6 +130,9 @@ impl ShiftSearch<'_> {
             if target < hi {
                 if self.test(target, cert)? {
                     best = Some(target);
+                } else if defer {
+                    self.target_failed = true;
+                    self.deferred = true;
                 } else {
                     self.target_failed = true;
                     let mut lo = target; // failed
@@ -163,6 +178,8 @@ impl ShiftSearch<'_> {
 /// When the certificate at opts.eta held, shifts down to the one the gap tolerance needs are tried
 /// (log-bisection, each a numeric refactorization of the same symbolic analysis). When it did not,
 /// larger shifts are tried so that even an uncertified result carries a true (loose) bound.
+/// `defer` (a point about to be polished): a failed target skips the bisection, and the bound is
+/// the shift proven first ([`Bound::deferred`]); the polished point's search supersedes it.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn best_bound(
     cert: &mut Certificate<'_, '_>,
@@ -176,6 +193,7 @@ pub(super) fn best_bound(
     proof: Option<Proof>,
     factorizations: &mut u64,
     rigorous_tests: &mut u64,
+    defer: bool,
 ) -> Result<Bound, SolveError> {
     let (d, n) = (cert.data.d, cert.data.n);
     let dn = (d * n) as f64;
@@ -185,11 +203,12 @@ pub(super) fn best_bound(
         tests: factorizations,
         last: None,
         target_failed: false,
+        deferred: false,
     };
+    let target = aimed_shift(opts, sdp_value, cost, dn);
     let best = if verified {
-        let target = aimed_shift(opts, sdp_value, cost, dn);
         let fits = proof.map(|p| (p, (p.eta + p.floor) * dn <= room));
-        search.smallest(cert, opts, target, fresh, fits)?
+        search.smallest(cert, opts, target, fresh, fits, defer)?
     } else {
         search.loose(cert, opts, sdp_value)?
     };
@@ -266,6 +285,8 @@ pub(super) fn best_bound(
         rigorous_lower_bound: rigorous,
         rigorous_certified: verified && cost - rigorous <= allowed,
         shift_limited: search.target_failed,
+        at_target: verified && bound.3 <= target,
+        deferred: search.deferred,
     })
 }
 

@@ -133,6 +133,11 @@ pub(super) fn verify_and_round(
     let mut fresh = true;
     // The best bound proven so far, with the F(Y) and rank of its point.
     let mut kept: Option<(Bound, f64, usize)> = None;
+    // A point about to be polished skips the search below a failed target (the polished point's
+    // search supersedes it); when no polishing follows after all, the point is bounded again in
+    // full, and polishing stops (`settled`).
+    let may_defer = verified && opts.polish_rounds > 0;
+    let (mut defer, mut settled) = (may_defer, false);
     loop {
         let shape_now = *shape;
         let sdp_value = match value.take() {
@@ -160,6 +165,7 @@ pub(super) fn verify_and_round(
                 proof,
                 tests,
                 rigorous_tests,
+                defer && polish == 0,
             )
         })?;
         let mut estimate = Estimate {
@@ -183,12 +189,29 @@ pub(super) fn verify_and_round(
         // (the bound is then limited by floating point, not by how stationary Y is) ...
         let floor_bound =
             bound.floor * dn >= 0.9 * allowed.max(opts.gap_tol * libm::fabs(sdp_value));
-        // ... and a round that did not halve the provable shift will not be helped by another.
-        let stalled = bound.proven_eta > 0.5 * last_eta;
+        // ... and a round that did not halve the provable shift, or proved the one aimed at, will
+        // not be helped by another.
+        let stalled = bound.proven_eta > 0.5 * last_eta || bound.at_target;
         last_eta = bound.proven_eta;
-        if !(!verified || closed || polish >= opts.polish_rounds || floor_bound || stalled) {
+        let polishing = !(!verified
+            || closed
+            || polish >= opts.polish_rounds
+            || floor_bound
+            || stalled
+            || settled);
+        if bound.deferred && !polishing {
+            (defer, value, last_eta) = (false, Some(sdp_value), f64::INFINITY);
+            continue;
+        }
+        if polishing {
             polish += 1;
             if polish_round(phases, y, shape_now, opts, polish, sdp_value, counters)? {
+                continue;
+            }
+            if bound.deferred {
+                // Nothing moved: bound this point in full, without another round.
+                let f = phases.evaluate(y, shape_now, counters)?;
+                (defer, settled, value, last_eta) = (false, true, Some(f), f64::INFINITY);
                 continue;
             }
             // Nothing moved (budget or already stationary): the next round would repeat this one.
@@ -207,6 +230,7 @@ pub(super) fn verify_and_round(
                 Lift::Up(up) => {
                     *shape = up;
                     (fresh, polish, last_eta) = (false, 0, f64::INFINITY);
+                    (defer, settled) = (may_defer, false);
                     continue;
                 }
                 Lift::Failed => estimate.final_escape = true,
