@@ -208,14 +208,13 @@ pub(super) fn verify_and_round(
             if polish_round(phases, y, shape_now, opts, polish, sdp_value, counters)? {
                 continue;
             }
+            // Nothing moved (budget or already stationary): the next round would repeat this one.
+            let f = phases.evaluate(y, shape_now, counters)?;
             if bound.deferred {
-                // Nothing moved: bound this point in full, without another round.
-                let f = phases.evaluate(y, shape_now, counters)?;
+                // Bound this point in full, without another round.
                 (defer, settled, value, last_eta) = (false, true, Some(f), f64::INFINITY);
                 continue;
             }
-            // Nothing moved (budget or already stationary): the next round would repeat this one.
-            let f = phases.evaluate(y, shape_now, counters)?;
             if estimate.rank == shape_now.r && estimate.bound.lower_bound == bound.lower_bound {
                 estimate.sdp_value = f;
             }

@@ -114,10 +114,10 @@ pub(super) fn l_rows(
     // then the rows below it, each written once through column l, to which the walk jumps from
     // any column of the supernode it enters (each of them has every row below the supernode:
     // struct(L_j) = {j + 1} ∪ struct(L_{j+1})). A column j < l keeps l, flagged by JUMP, in
-    // `l_next[j]` instead of a cursor (cursors stay below JUMP: the flag is used only then). The
+    // `l_next[j]` instead of a cursor (`jumps` only when every cursor stays below JUMP). The
     // rows are those of the column-by-column walk, which visits each entry of L.
-    let shared = !start.is_empty() && l_col_ptr.get(n).is_some_and(|&nnz| nnz < JUMP);
-    if shared {
+    let jumps = !start.is_empty() && l_col_ptr.get(n).is_some_and(|&nnz| nnz < JUMP);
+    if jumps {
         let mut j = 0;
         while j < n {
             let f = j;
@@ -142,7 +142,7 @@ pub(super) fn l_rows(
         for &i in &c.row_idx[c.col_range(k)] {
             let mut x = i as usize;
             while mark[x] != k as u32 {
-                if shared && l_next[x] & JUMP != 0 {
+                if jumps && l_next[x] & JUMP != 0 {
                     let last = (l_next[x] & !JUMP) as usize;
                     // k inside the supernode: one of the rows written above, where the walk ends.
                     if last >= k {
